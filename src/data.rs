@@ -1,0 +1,126 @@
+//! The reusable workspace of the analytic algorithms (Pinocchio's `Data`).
+//!
+//! A [`Data`] is sized once for a [`Mechanism`]; the algorithms in [`crate::kinematics`] and
+//! [`crate::dynamics`] fill it in place, so the per-sample hot loop allocates nothing.
+
+use crate::mechanism::Mechanism;
+use nalgebra::{Matrix3, Vector2, Vector3};
+
+/// Per-leg kinematic and dynamic state at one sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LegState {
+    /// Base joint `A_i` in the base frame (m), guide offset included (eq. 10).
+    pub base: Vector2<f64>,
+    /// Platform joint relative to the platform reference point, `R(φ) B̄_i` (m).
+    pub r: Vector2<f64>,
+    /// Platform joint `B_i` in the base frame (m).
+    pub joint_b: Vector2<f64>,
+    /// Elbow joint `M_i` in the base frame (m).
+    pub elbow: Vector2<f64>,
+    /// Unit vector along the proximal link, `(cos θ_i, sin θ_i)`.
+    pub e_theta: Vector2<f64>,
+    /// Unit vector along the distal link, `(cos β_i, sin β_i)` (eq. 6).
+    pub e_beta: Vector2<f64>,
+    /// `sin(β_i − θ_i)`: zero at a leg (type-1) singularity.
+    pub sin_bt: f64,
+    /// `cos(β_i − θ_i)`.
+    pub cos_bt: f64,
+    /// Row of the inverse Jacobian: `θ̇_i = j_theta · (ẋ, ẏ, φ̇)` (eq. 11: row `i` of `B⁻¹A`).
+    pub j_theta: Vector3<f64>,
+    /// `β̇_i = j_beta · (ẋ, ẏ, φ̇)`.
+    pub j_beta: Vector3<f64>,
+    /// Proximal joint rate `θ̇_i` (rad/s).
+    pub theta_dot: f64,
+    /// Distal link rate `β̇_i` (rad/s).
+    pub beta_dot: f64,
+    /// Proximal joint acceleration `θ̈_i` (rad/s²).
+    pub theta_ddot: f64,
+    /// Distal link acceleration `β̈_i` (rad/s²).
+    pub beta_ddot: f64,
+    /// Generalised inertia/gravity force conjugate to `θ_i` (N·m), from eq. (13)'s `Ωp`.
+    pub gen_theta: f64,
+    /// Generalised inertia/gravity force conjugate to `β_i` (N·m).
+    pub gen_beta: f64,
+    /// Net inertia-minus-gravity force on the proximal link, `m₁(a_G − g)` (N).
+    pub force_proximal: Vector2<f64>,
+    /// Net inertia-minus-gravity force on the distal link, `m₂(a_G − g)` (N).
+    pub force_distal: Vector2<f64>,
+}
+
+impl LegState {
+    /// Proximal (actuated) joint angle `θ_i` in (−π, π] (eq. 5).
+    pub fn theta(&self) -> f64 {
+        self.e_theta.y.atan2(self.e_theta.x)
+    }
+
+    /// Distal link angle `β_i` in (−π, π] (eq. 7).
+    pub fn beta(&self) -> f64 {
+        self.e_beta.y.atan2(self.e_beta.x)
+    }
+}
+
+/// Singularity thresholds applied by the algorithms (dimensionless measures, see
+/// [`crate::kinematics::Conditioning`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Thresholds {
+    /// Smallest admissible `|sin(β_i − θ_i)|` of any leg.
+    pub leg: f64,
+    /// Smallest admissible normalised determinant of the scaled `AᵀA` over the actuated legs.
+    pub parallel: f64,
+}
+
+impl Default for Thresholds {
+    /// `1e-6` for both: only (numerically) exact singularities are errors by default.
+    fn default() -> Self {
+        Thresholds {
+            leg: 1e-6,
+            parallel: 1e-6,
+        }
+    }
+}
+
+/// Workspace for one mechanism.
+#[derive(Clone, Debug)]
+pub struct Data {
+    /// Per-leg state.
+    pub legs: Vec<LegState>,
+    /// Actuator torques of the base revolutes (N·m); zero for unactuated legs.
+    pub tau: Vec<f64>,
+    /// Force each leg's guide must hold along its direction (N); zero for legs without a guide.
+    pub guide_force: Vec<f64>,
+    /// Generalised platform force `Jᵀτ` the actuators must supply (N, N, N·m), eq. (13).
+    pub wrench: Vector3<f64>,
+    /// Inverse actuator weights `1/w_i` for the weighted minimum-norm torque split.
+    pub inv_weights: Vec<f64>,
+    /// Scaled `ÃᵀÃ` over the actuated legs (parallel-singularity measure).
+    pub ata: Matrix3<f64>,
+    /// Normalised determinant `det(ÃᵀÃ) / (tr(ÃᵀÃ)/3)³` of the last sample, in [0, 1].
+    pub parallel_measure: f64,
+    /// Smallest `|sin(β_i − θ_i)|` of the last sample.
+    pub leg_measure: f64,
+    /// Singularity thresholds.
+    pub thresholds: Thresholds,
+}
+
+impl Data {
+    /// A workspace sized for `model`, with unit actuator weights and default thresholds.
+    pub fn new(model: &Mechanism) -> Self {
+        let n = model.n_legs();
+        Data {
+            legs: vec![LegState::default(); n],
+            tau: vec![0.0; n],
+            guide_force: vec![0.0; n],
+            wrench: Vector3::zeros(),
+            inv_weights: vec![1.0; n],
+            ata: Matrix3::zeros(),
+            parallel_measure: 1.0,
+            leg_measure: 1.0,
+            thresholds: Thresholds::default(),
+        }
+    }
+
+    /// Proximal joint angles `θ_i` of the last sample.
+    pub fn thetas(&self) -> Vec<f64> {
+        self.legs.iter().map(LegState::theta).collect()
+    }
+}

@@ -1,0 +1,300 @@
+//! Inverse and forward kinematics, the Jacobian relation `A ẋ = B θ̇` and its time derivative
+//! (paper eq. 1–12), generalised to `n` legs and guide offsets.
+//!
+//! The hot path ([`position`], [`velocity`], [`acceleration`]) works on unit vectors, not angles:
+//! eq. (5)'s root is taken as `e_θ = k·û + branch·√(1−k²)·û⊥`, which is eq. (5) rewritten without
+//! the half-angle tangent and so has no quadrant ambiguity and needs no trigonometric call.
+//! Angles are recovered with `atan2` only where a person or an engine needs them.
+
+use crate::data::Data;
+use crate::error::{Error, Singularity};
+use crate::mechanism::Mechanism;
+use nalgebra::{DMatrix, Matrix3, Vector2, Vector3};
+
+/// Platform motion at one instant: pose `(x, y, φ)` of the reference point `c` and its first and
+/// second time derivatives (m, rad, s).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Motion {
+    /// `(x, y, φ)` (m, m, rad).
+    pub pos: Vector3<f64>,
+    /// `(ẋ, ẏ, φ̇)`.
+    pub vel: Vector3<f64>,
+    /// `(ẍ, ÿ, φ̈)`.
+    pub acc: Vector3<f64>,
+}
+
+impl Motion {
+    /// A platform at rest at `pos`.
+    pub fn at_rest(pos: Vector3<f64>) -> Self {
+        Motion {
+            pos,
+            vel: Vector3::zeros(),
+            acc: Vector3::zeros(),
+        }
+    }
+}
+
+#[inline(always)]
+fn perp(v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v.y, v.x)
+}
+
+#[inline(always)]
+fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// Inverse position kinematics (eq. 1–10): fills each leg's joints, link directions and
+/// `sin/cos(β−θ)` for the platform pose `pos = (x, y, φ)`.
+///
+/// Errors: [`Error::Unreachable`] naming the leg when `|A_i B_i|` lies outside `[|l1−l2|, l1+l2]`.
+pub fn position(model: &Mechanism, data: &mut Data, pos: &Vector3<f64>) -> Result<(), Error> {
+    let (s, c) = pos.z.sin_cos();
+    let centre = Vector2::new(pos.x, pos.y);
+    for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
+        let l1 = leg.proximal.length;
+        let l2 = leg.distal.length;
+        let r = Vector2::new(
+            c * leg.attach.x - s * leg.attach.y,
+            s * leg.attach.x + c * leg.attach.y,
+        );
+        let base = leg.base_point();
+        let b = centre + r;
+        // (a_i, b_i) of eq. (2) / (8–10).
+        let d = b - base;
+        let d2 = d.norm_squared();
+        let dn = d2.sqrt();
+        // cos of the angle between A→B and the proximal link, from eq. (3).
+        let k = (d2 + l1 * l1 - l2 * l2) / (2.0 * l1 * dn);
+        if !(k.abs() <= 1.0) {
+            return Err(Error::Unreachable {
+                leg: i,
+                x: pos.x,
+                y: pos.y,
+                phi_deg: pos.z.to_degrees(),
+                distance: dn,
+                min: (l1 - l2).abs(),
+                max: l1 + l2,
+                at: None,
+            });
+        }
+        let u = d / dn;
+        let e_theta = u * k + perp(u) * (leg.branch.sign() * (1.0 - k * k).max(0.0).sqrt());
+        let elbow = base + e_theta * l1;
+        let e_beta = (b - elbow) / l2;
+        st.base = base;
+        st.r = r;
+        st.joint_b = b;
+        st.elbow = elbow;
+        st.e_theta = e_theta;
+        st.e_beta = e_beta;
+        st.sin_bt = cross(e_theta, e_beta);
+        st.cos_bt = e_theta.dot(&e_beta);
+    }
+    Ok(())
+}
+
+/// Velocity kinematics (eq. 11–12): fills each leg's inverse-Jacobian rows and joint rates for
+/// platform velocity `vel`, after [`position`].
+///
+/// Row `i` of eq. (11) is `A_i = [e_βᵀ, r_i × e_β]` and `B_ii = l1 sin(β_i − θ_i)`, so
+/// `θ̇_i = A_i ẋ / B_ii`. Also updates the parallel-singularity measure over the actuated legs.
+///
+/// Errors: [`Error::Singular`] when a leg or the actuated `A` is singular.
+pub fn velocity(model: &Mechanism, data: &mut Data, vel: &Vector3<f64>) -> Result<(), Error> {
+    let inv_len = 1.0 / model.length_scale();
+    let mut ata = Matrix3::zeros();
+    let mut leg_min = f64::INFINITY;
+    for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
+        let s = st.sin_bt;
+        if !(s.abs() >= data.thresholds.leg) {
+            return Err(Error::Singular {
+                kind: Singularity::Leg,
+                leg: Some(i),
+                measure: s.abs(),
+                threshold: data.thresholds.leg,
+                at: None,
+            });
+        }
+        leg_min = leg_min.min(s.abs());
+        let l1 = leg.proximal.length;
+        let l2 = leg.distal.length;
+        let row_a = Vector3::new(st.e_beta.x, st.e_beta.y, cross(st.r, st.e_beta));
+        let row_t = Vector3::new(st.e_theta.x, st.e_theta.y, cross(st.r, st.e_theta));
+        st.j_theta = row_a / (l1 * s);
+        st.j_beta = -row_t / (l2 * s);
+        st.theta_dot = st.j_theta.dot(vel);
+        st.beta_dot = st.j_beta.dot(vel);
+        if leg.actuated {
+            let a = Vector3::new(row_a.x, row_a.y, row_a.z * inv_len);
+            ata += a * a.transpose();
+        }
+    }
+    let tr = ata.trace() / 3.0;
+    let measure = if tr > 0.0 {
+        (ata.determinant() / (tr * tr * tr)).max(0.0)
+    } else {
+        0.0
+    };
+    data.ata = ata;
+    data.leg_measure = leg_min;
+    data.parallel_measure = measure;
+    if !(measure >= data.thresholds.parallel) {
+        return Err(Error::Singular {
+            kind: Singularity::Parallel,
+            leg: None,
+            measure,
+            threshold: data.thresholds.parallel,
+            at: None,
+        });
+    }
+    Ok(())
+}
+
+/// Acceleration kinematics (time derivative of eq. 11): fills `θ̈_i`, `β̈_i` for platform
+/// velocity `vel` and acceleration `acc`, after [`velocity`].
+///
+/// From `a_B = l1 θ̈ e_θ⊥ − l1 θ̇² e_θ + l2 β̈ e_β⊥ − l2 β̇² e_β` projected on `e_β` and `e_θ`.
+pub fn acceleration(model: &Mechanism, data: &mut Data, vel: &Vector3<f64>, acc: &Vector3<f64>) {
+    let w = vel.z;
+    let a_c = Vector2::new(acc.x, acc.y);
+    for (leg, st) in model.legs.iter().zip(data.legs.iter_mut()) {
+        let l1 = leg.proximal.length;
+        let l2 = leg.distal.length;
+        let a_b = a_c + perp(st.r) * acc.z - st.r * (w * w);
+        let td2 = st.theta_dot * st.theta_dot;
+        let bd2 = st.beta_dot * st.beta_dot;
+        st.theta_ddot = (st.e_beta.dot(&a_b) + l1 * td2 * st.cos_bt + l2 * bd2) / (l1 * st.sin_bt);
+        st.beta_ddot = -(st.e_theta.dot(&a_b) + l1 * td2 + l2 * bd2 * st.cos_bt) / (l2 * st.sin_bt);
+    }
+}
+
+/// Full inverse kinematics of a platform motion: [`position`], [`velocity`], [`acceleration`].
+pub fn motion(model: &Mechanism, data: &mut Data, m: &Motion) -> Result<(), Error> {
+    position(model, data, &m.pos)?;
+    velocity(model, data, &m.vel)?;
+    acceleration(model, data, &m.vel, &m.acc);
+    Ok(())
+}
+
+/// Joint angles `(θ_i, β_i)` of every leg at pose `pos` (eq. 5 and 7), in (−π, π].
+pub fn inverse_kinematics(model: &Mechanism, pos: &Vector3<f64>) -> Result<Vec<(f64, f64)>, Error> {
+    let mut data = Data::new(model);
+    position(model, &mut data, pos)?;
+    Ok(data.legs.iter().map(|l| (l.theta(), l.beta())).collect())
+}
+
+/// The matrices `A` (n×3) and `B` (n×n, diagonal) of eq. (11) at the last [`position`] call.
+pub fn jacobian_matrices(model: &Mechanism, data: &Data) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = model.n_legs();
+    let mut a = DMatrix::zeros(n, 3);
+    let mut b = DMatrix::zeros(n, n);
+    for (i, (leg, st)) in model.legs.iter().zip(&data.legs).enumerate() {
+        a[(i, 0)] = st.e_beta.x;
+        a[(i, 1)] = st.e_beta.y;
+        a[(i, 2)] = cross(st.r, st.e_beta);
+        b[(i, i)] = leg.proximal.length * st.sin_bt;
+    }
+    (a, b)
+}
+
+/// Singularity measures at one pose (dimensionless).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Conditioning {
+    /// Smallest `|sin(β_i − θ_i)|` over the legs: 0 at a leg (type-1) singularity, 1 at best.
+    pub leg: f64,
+    /// Inverse condition number `σ_min/σ_max` of `A` over the actuated legs, with its φ column
+    /// divided by [`Mechanism::length_scale`]: 0 at a parallel (type-2) singularity.
+    pub parallel: f64,
+    /// Smallest singular value of that scaled `A`.
+    pub parallel_sigma_min: f64,
+}
+
+/// Singularity measures of `A` and `B` (eq. 11) at the last [`position`] call.
+pub fn conditioning(model: &Mechanism, data: &Data) -> Conditioning {
+    let inv_len = 1.0 / model.length_scale();
+    let mut ata = Matrix3::zeros();
+    let mut leg = f64::INFINITY;
+    for (l, st) in model.legs.iter().zip(&data.legs) {
+        leg = leg.min(st.sin_bt.abs());
+        if l.actuated {
+            let a = Vector3::new(st.e_beta.x, st.e_beta.y, cross(st.r, st.e_beta) * inv_len);
+            ata += a * a.transpose();
+        }
+    }
+    let eig = ata.symmetric_eigenvalues();
+    let max = eig.max().max(0.0);
+    let min = eig.min().max(0.0);
+    Conditioning {
+        leg,
+        parallel: if max > 0.0 { (min / max).sqrt() } else { 0.0 },
+        parallel_sigma_min: min.sqrt(),
+    }
+}
+
+/// Forward kinematics by Newton (Gauss–Newton for `n > 3`) iteration: the platform pose whose
+/// inverse kinematics gives the proximal angles `thetas` (one per leg), starting from `guess`.
+///
+/// Residual of leg `i`: `|B_i(x) − M_i(θ_i)|² − l2²`. Converges quadratically from a guess in the
+/// same assembly mode; a [`Error::NoConvergence`] otherwise.
+pub fn forward_kinematics(
+    model: &Mechanism,
+    thetas: &[f64],
+    guess: Vector3<f64>,
+) -> Result<Vector3<f64>, Error> {
+    let n = model.n_legs();
+    if thetas.len() != n {
+        return Err(Error::Invalid(format!(
+            "forward kinematics: {} angles for {} legs",
+            thetas.len(),
+            n
+        )));
+    }
+    let elbows: Vec<Vector2<f64>> = model
+        .legs
+        .iter()
+        .zip(thetas)
+        .map(|(l, &t)| l.base_point() + Vector2::new(t.cos(), t.sin()) * l.proximal.length)
+        .collect();
+    let mut x = guess;
+    let mut res = f64::INFINITY;
+    const MAX_IT: usize = 50;
+    for _ in 0..MAX_IT {
+        let (s, c) = x.z.sin_cos();
+        let mut jac = DMatrix::zeros(n, 3);
+        let mut f = nalgebra::DVector::zeros(n);
+        for (i, leg) in model.legs.iter().enumerate() {
+            let r = Vector2::new(
+                c * leg.attach.x - s * leg.attach.y,
+                s * leg.attach.x + c * leg.attach.y,
+            );
+            let d = Vector2::new(x.x, x.y) + r - elbows[i];
+            f[i] = d.norm_squared() - leg.distal.length * leg.distal.length;
+            jac[(i, 0)] = 2.0 * d.x;
+            jac[(i, 1)] = 2.0 * d.y;
+            jac[(i, 2)] = 2.0 * d.dot(&perp(r));
+        }
+        res = f.amax();
+        if res < 1e-14 {
+            return Ok(x);
+        }
+        let step = jac
+            .svd(true, true)
+            .solve(&f, 1e-12)
+            .map_err(|e| Error::Invalid(format!("forward kinematics: {e}")))?;
+        x -= Vector3::new(step[0], step[1], step[2]);
+        if !x.iter().all(|v| v.is_finite()) {
+            break;
+        }
+    }
+    Err(Error::NoConvergence {
+        what: "forward kinematics".into(),
+        iterations: MAX_IT,
+        residual: res,
+    })
+}
+
+/// The planar velocity of a point fixed to the platform at offset `r` (world frame) from `c`.
+pub fn platform_point_velocity(vel: &Vector3<f64>, r: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(vel.x, vel.y) + perp(r) * vel.z
+}

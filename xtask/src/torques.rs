@@ -1,0 +1,31 @@
+//! `cargo xtask torques`: analytic inverse dynamics at user-given platform states.
+
+use crate::common::Outcome;
+use anyhow::Result;
+use pkm_harness::scenario::Scenario;
+use pkm_harness::tables;
+use std::path::PathBuf;
+
+/// Arguments of `torques`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario file describing the mechanism.
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Input CSV with the columns x,y,phi,xd,yd,phid,xdd,ydd,phidd (m, rad, and rates).
+    #[arg(long)]
+    states: PathBuf,
+    /// Output CSV: the input columns, then theta_i, thetad_i, tau_i and f_guide_k.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Reads the states, solves the inverse dynamics at each, writes the table atomically.
+pub fn run(a: Args) -> Result<Outcome> {
+    let sc = Scenario::from_file(&a.scenario)?;
+    let st = tables::read_states(&a.states)?;
+    let csv = tables::torques_csv(&sc.mechanism, &st, &a.states.display().to_string())?;
+    tables::write_atomic(&a.out, &csv)?;
+    println!("{} states → {}", st.len(), a.out.display());
+    Ok(Outcome::Passed)
+}
