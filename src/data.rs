@@ -79,7 +79,8 @@ impl Default for Thresholds {
     }
 }
 
-/// Workspace for one mechanism.
+/// Workspace for one mechanism: make it with [`Data::new`] for the model it is used with (its
+/// sizes and cached constants belong to that model; guide offsets may differ).
 #[derive(Clone, Debug)]
 pub struct Data {
     /// Per-leg state.
@@ -100,6 +101,10 @@ pub struct Data {
     pub leg_measure: f64,
     /// Singularity thresholds.
     pub thresholds: Thresholds,
+    /// `(cos φ, sin φ)` of the last [`crate::kinematics::position`] call.
+    pub rotation: (f64, f64),
+    /// `1 /` [`Mechanism::length_scale`] of the model this workspace was made for.
+    pub inv_length_scale: f64,
 }
 
 impl Data {
@@ -116,6 +121,8 @@ impl Data {
             parallel_measure: 1.0,
             leg_measure: 1.0,
             thresholds: Thresholds::default(),
+            rotation: (1.0, 0.0),
+            inv_length_scale: 1.0 / model.length_scale(),
         }
     }
 

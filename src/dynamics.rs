@@ -9,10 +9,10 @@
 //! `J⁻ᵀ τ = w = Ωᵀp`. For `n_a > 3` actuators the weighted minimum-norm solution is
 //! `τ = W⁻¹J⁻¹ (J⁻ᵀ W⁻¹ J⁻¹)⁻¹ w`; with `n_a = 3` it is the unique solution.
 
-use crate::data::Data;
+use crate::data::{Data, LegState};
 use crate::error::{Error, Singularity};
 use crate::kinematics::{self, Motion};
-use crate::mechanism::Mechanism;
+use crate::mechanism::{Leg, Mechanism};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector2, Vector3};
 
 #[inline(always)]
@@ -34,30 +34,41 @@ pub fn generalized_forces(model: &Mechanism, data: &mut Data, m: &Motion) {
     let g = model.gravity;
     let mut w = Vector3::zeros();
     for (leg, st) in model.legs.iter().zip(data.legs.iter_mut()) {
-        let p = &leg.proximal;
-        let d = &leg.distal;
-        let et_p = perp(st.e_theta);
-        let eb_p = perp(st.e_beta);
-        let td2 = st.theta_dot * st.theta_dot;
-        let bd2 = st.beta_dot * st.beta_dot;
-        let a_elbow = et_p * (p.length * st.theta_ddot) - st.e_theta * (p.length * td2);
-        let a_g1 = et_p * (p.com * st.theta_ddot) - st.e_theta * (p.com * td2);
-        let a_g2 = a_elbow + eb_p * (d.com * st.beta_ddot) - st.e_beta * (d.com * bd2);
-        let f1 = (a_g1 - g) * p.mass;
-        let f2 = (a_g2 - g) * d.mass;
-        st.force_proximal = f1;
-        st.force_distal = f2;
-        st.gen_theta = p.com * et_p.dot(&f1) + p.inertia * st.theta_ddot + p.length * et_p.dot(&f2);
-        st.gen_beta = d.com * eb_p.dot(&f2) + d.inertia * st.beta_ddot;
-        w += st.j_theta * st.gen_theta + st.j_beta * st.gen_beta;
+        w += leg_forces(leg, st, g);
     }
+    data.wrench = w + platform_forces(model, data.rotation, m);
+}
+
+/// Per-leg kernel of [`generalized_forces`]: fills the leg's inertia-minus-gravity forces and
+/// returns its contribution to `w`.
+#[inline(always)]
+fn leg_forces(leg: &Leg, st: &mut LegState, g: Vector2<f64>) -> Vector3<f64> {
+    let p = &leg.proximal;
+    let d = &leg.distal;
+    let et_p = perp(st.e_theta);
+    let eb_p = perp(st.e_beta);
+    let td2 = st.theta_dot * st.theta_dot;
+    let bd2 = st.beta_dot * st.beta_dot;
+    let a_elbow = et_p * (p.length * st.theta_ddot) - st.e_theta * (p.length * td2);
+    let a_g1 = et_p * (p.com * st.theta_ddot) - st.e_theta * (p.com * td2);
+    let a_g2 = a_elbow + eb_p * (d.com * st.beta_ddot) - st.e_beta * (d.com * bd2);
+    let f1 = (a_g1 - g) * p.mass;
+    let f2 = (a_g2 - g) * d.mass;
+    st.force_proximal = f1;
+    st.force_distal = f2;
+    st.gen_theta = p.com * et_p.dot(&f1) + p.inertia * st.theta_ddot + p.length * et_p.dot(&f2);
+    st.gen_beta = d.com * eb_p.dot(&f2) + d.inertia * st.beta_ddot;
+    st.j_theta * st.gen_theta + st.j_beta * st.gen_beta
+}
+
+/// The platform's contribution to `w`: force `m(a_G − g)` and moment about `c`.
+#[inline(always)]
+fn platform_forces(model: &Mechanism, (c, s): (f64, f64), m: &Motion) -> Vector3<f64> {
     let pf = &model.platform;
-    let (s, c) = m.pos.z.sin_cos();
     let rg = Vector2::new(c * pf.com.x - s * pf.com.y, s * pf.com.x + c * pf.com.y);
     let a_g = Vector2::new(m.acc.x, m.acc.y) + perp(rg) * m.acc.z - rg * (m.vel.z * m.vel.z);
-    let fp = (a_g - g) * pf.mass;
-    w += Vector3::new(fp.x, fp.y, cross(rg, fp) + pf.inertia * m.acc.z);
-    data.wrench = w;
+    let fp = (a_g - model.gravity) * pf.mass;
+    Vector3::new(fp.x, fp.y, cross(rg, fp) + pf.inertia * m.acc.z)
 }
 
 /// Solves `J⁻ᵀ τ = w` for the actuator torques with the weights in `data.inv_weights`
@@ -69,14 +80,13 @@ pub fn solve_torques(model: &Mechanism, data: &mut Data) -> Result<(), Error> {
             gram += st.j_theta * st.j_theta.transpose() * iw;
         }
     }
-    let chol = gram.cholesky().ok_or(Error::Singular {
+    let y = solve_spd3(&gram, &data.wrench).ok_or(Error::Singular {
         kind: Singularity::Parallel,
         leg: None,
         measure: data.parallel_measure,
         threshold: data.thresholds.parallel,
         at: None,
     })?;
-    let y = chol.solve(&data.wrench);
     for (i, leg) in model.legs.iter().enumerate() {
         let st = &data.legs[i];
         let tau = if leg.actuated {
@@ -102,11 +112,56 @@ pub fn solve_torques(model: &Mechanism, data: &mut Data) -> Result<(), Error> {
     Ok(())
 }
 
+/// Solves `G y = w` for a symmetric positive-definite 3×3 `G` by its adjugate (Cramer's rule);
+/// `None` when `G` is not positive definite to working precision.
+#[inline]
+fn solve_spd3(g: &Matrix3<f64>, w: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let (a, b, c) = (g[(0, 0)], g[(0, 1)], g[(0, 2)]);
+    let (d, e) = (g[(1, 1)], g[(1, 2)]);
+    let f = g[(2, 2)];
+    let c00 = d * f - e * e;
+    let c01 = c * e - b * f;
+    let c02 = b * e - c * d;
+    let det = a * c00 + b * c01 + c * c02;
+    let scale = (a * d * f).abs();
+    if !(det > 1e-13 * scale && det.is_finite()) {
+        return None;
+    }
+    let c11 = a * f - c * c;
+    let c12 = b * c - a * e;
+    let c22 = a * d - b * b;
+    let inv = 1.0 / det;
+    Some(Vector3::new(
+        (c00 * w.x + c01 * w.y + c02 * w.z) * inv,
+        (c01 * w.x + c11 * w.y + c12 * w.z) * inv,
+        (c02 * w.x + c12 * w.y + c22 * w.z) * inv,
+    ))
+}
+
 /// Inverse dynamics of one platform motion sample (eq. 11–13): kinematics, inertia forces,
 /// actuator torques `data.tau` (N·m) and guide forces `data.guide_force` (N).
 pub fn inverse_dynamics(model: &Mechanism, data: &mut Data, m: &Motion) -> Result<(), Error> {
-    kinematics::motion(model, data, m)?;
-    generalized_forces(model, data, m);
+    // One fused pass over the legs (the same per-leg kernels as the staged functions in
+    // `kinematics`, kept in registers): position, velocity, acceleration, inertia forces.
+    let (s, c) = m.pos.z.sin_cos();
+    data.rotation = (c, s);
+    let centre = Vector2::new(m.pos.x, m.pos.y);
+    let (inv_len, threshold, g) = (data.inv_length_scale, data.thresholds.leg, model.gravity);
+    let mut ata = Matrix3::zeros();
+    let mut leg_min = f64::INFINITY;
+    let mut w = Vector3::zeros();
+    for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
+        kinematics::leg_position(i, leg, st, centre, (c, s), &m.pos)?;
+        let row_a = kinematics::leg_velocity(i, leg, st, &m.vel, threshold)?;
+        leg_min = leg_min.min(st.sin_bt.abs());
+        if leg.actuated {
+            kinematics::accumulate_ata(&mut ata, &row_a, inv_len);
+        }
+        kinematics::leg_acceleration(leg, st, &m.vel, &m.acc);
+        w += leg_forces(leg, st, g);
+    }
+    kinematics::finish_measures(data, ata, leg_min)?;
+    data.wrench = w + platform_forces(model, (c, s), m);
     solve_torques(model, data)
 }
 

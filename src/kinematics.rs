@@ -6,9 +6,9 @@
 //! the half-angle tangent and so has no quadrant ambiguity and needs no trigonometric call.
 //! Angles are recovered with `atan2` only where a person or an engine needs them.
 
-use crate::data::Data;
+use crate::data::{Data, LegState};
 use crate::error::{Error, Singularity};
-use crate::mechanism::Mechanism;
+use crate::mechanism::{Leg, Mechanism};
 use nalgebra::{DMatrix, Matrix3, Vector2, Vector3};
 
 /// Platform motion at one instant: pose `(x, y, φ)` of the reference point `c` and its first and
@@ -44,92 +44,114 @@ fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
     a.x * b.y - a.y * b.x
 }
 
-/// Inverse position kinematics (eq. 1–10): fills each leg's joints, link directions and
-/// `sin/cos(β−θ)` for the platform pose `pos = (x, y, φ)`.
-///
-/// Errors: [`Error::Unreachable`] naming the leg when `|A_i B_i|` lies outside `[|l1−l2|, l1+l2]`.
-pub fn position(model: &Mechanism, data: &mut Data, pos: &Vector3<f64>) -> Result<(), Error> {
-    let (s, c) = pos.z.sin_cos();
-    let centre = Vector2::new(pos.x, pos.y);
-    for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
-        let l1 = leg.proximal.length;
-        let l2 = leg.distal.length;
-        let r = Vector2::new(
-            c * leg.attach.x - s * leg.attach.y,
-            s * leg.attach.x + c * leg.attach.y,
-        );
-        let base = leg.base_point();
-        let b = centre + r;
-        // (a_i, b_i) of eq. (2) / (8–10).
-        let d = b - base;
-        let d2 = d.norm_squared();
-        let dn = d2.sqrt();
-        // cos of the angle between A→B and the proximal link, from eq. (3).
-        let k = (d2 + l1 * l1 - l2 * l2) / (2.0 * l1 * dn);
-        if !(k.abs() <= 1.0) {
-            return Err(Error::Unreachable {
-                leg: i,
-                x: pos.x,
-                y: pos.y,
-                phi_deg: pos.z.to_degrees(),
-                distance: dn,
-                min: (l1 - l2).abs(),
-                max: l1 + l2,
-                at: None,
-            });
-        }
-        let u = d / dn;
-        let e_theta = u * k + perp(u) * (leg.branch.sign() * (1.0 - k * k).max(0.0).sqrt());
-        let elbow = base + e_theta * l1;
-        let e_beta = (b - elbow) / l2;
-        st.base = base;
-        st.r = r;
-        st.joint_b = b;
-        st.elbow = elbow;
-        st.e_theta = e_theta;
-        st.e_beta = e_beta;
-        st.sin_bt = cross(e_theta, e_beta);
-        st.cos_bt = e_theta.dot(&e_beta);
+/// Per-leg position kernel of [`position`] (eq. 1–10) for a platform at `centre` rotated by
+/// `(cos φ, sin φ)`. Shared by the staged functions here and the fused loop of
+/// [`crate::dynamics::inverse_dynamics`].
+#[inline(always)]
+pub(crate) fn leg_position(
+    i: usize,
+    leg: &Leg,
+    st: &mut LegState,
+    centre: Vector2<f64>,
+    (c, s): (f64, f64),
+    pos: &Vector3<f64>,
+) -> Result<(), Error> {
+    let l1 = leg.proximal.length;
+    let l2 = leg.distal.length;
+    let r = Vector2::new(
+        c * leg.attach.x - s * leg.attach.y,
+        s * leg.attach.x + c * leg.attach.y,
+    );
+    let base = leg.base_point();
+    let b = centre + r;
+    // (a_i, b_i) of eq. (2) / (8–10).
+    let d = b - base;
+    let d2 = d.norm_squared();
+    let dn = d2.sqrt();
+    let inv_dn = 1.0 / dn;
+    // cos of the angle between A→B and the proximal link, from eq. (3).
+    let k = (d2 + l1 * l1 - l2 * l2) * inv_dn / (2.0 * l1);
+    if !(k.abs() <= 1.0) {
+        return Err(Error::Unreachable {
+            leg: i,
+            x: pos.x,
+            y: pos.y,
+            phi_deg: pos.z.to_degrees(),
+            distance: dn,
+            min: (l1 - l2).abs(),
+            max: l1 + l2,
+            at: None,
+        });
     }
+    let u = d * inv_dn;
+    let e_theta = u * k + perp(u) * (leg.branch.sign() * (1.0 - k * k).max(0.0).sqrt());
+    let elbow = base + e_theta * l1;
+    let e_beta = (b - elbow) / l2;
+    st.base = base;
+    st.r = r;
+    st.joint_b = b;
+    st.elbow = elbow;
+    st.e_theta = e_theta;
+    st.e_beta = e_beta;
+    st.sin_bt = cross(e_theta, e_beta);
+    st.cos_bt = e_theta.dot(&e_beta);
     Ok(())
 }
 
-/// Velocity kinematics (eq. 11–12): fills each leg's inverse-Jacobian rows and joint rates for
-/// platform velocity `vel`, after [`position`].
-///
-/// Row `i` of eq. (11) is `A_i = [e_βᵀ, r_i × e_β]` and `B_ii = l1 sin(β_i − θ_i)`, so
-/// `θ̇_i = A_i ẋ / B_ii`. Also updates the parallel-singularity measure over the actuated legs.
-///
-/// Errors: [`Error::Singular`] when a leg or the actuated `A` is singular.
-pub fn velocity(model: &Mechanism, data: &mut Data, vel: &Vector3<f64>) -> Result<(), Error> {
-    let inv_len = 1.0 / model.length_scale();
-    let mut ata = Matrix3::zeros();
-    let mut leg_min = f64::INFINITY;
-    for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
-        let s = st.sin_bt;
-        if !(s.abs() >= data.thresholds.leg) {
-            return Err(Error::Singular {
-                kind: Singularity::Leg,
-                leg: Some(i),
-                measure: s.abs(),
-                threshold: data.thresholds.leg,
-                at: None,
-            });
-        }
-        leg_min = leg_min.min(s.abs());
-        let l1 = leg.proximal.length;
-        let l2 = leg.distal.length;
-        let row_a = Vector3::new(st.e_beta.x, st.e_beta.y, cross(st.r, st.e_beta));
-        let row_t = Vector3::new(st.e_theta.x, st.e_theta.y, cross(st.r, st.e_theta));
-        st.j_theta = row_a / (l1 * s);
-        st.j_beta = -row_t / (l2 * s);
-        st.theta_dot = st.j_theta.dot(vel);
-        st.beta_dot = st.j_beta.dot(vel);
-        if leg.actuated {
-            let a = Vector3::new(row_a.x, row_a.y, row_a.z * inv_len);
-            ata += a * a.transpose();
-        }
+/// Per-leg velocity kernel of [`velocity`]; returns row `i` of `A` (eq. 11).
+#[inline(always)]
+pub(crate) fn leg_velocity(
+    i: usize,
+    leg: &Leg,
+    st: &mut LegState,
+    vel: &Vector3<f64>,
+    threshold: f64,
+) -> Result<Vector3<f64>, Error> {
+    let s = st.sin_bt;
+    if !(s.abs() >= threshold) {
+        return Err(Error::Singular {
+            kind: Singularity::Leg,
+            leg: Some(i),
+            measure: s.abs(),
+            threshold,
+            at: None,
+        });
     }
+    let row_a = Vector3::new(st.e_beta.x, st.e_beta.y, cross(st.r, st.e_beta));
+    let row_t = Vector3::new(st.e_theta.x, st.e_theta.y, cross(st.r, st.e_theta));
+    let inv_s = 1.0 / s;
+    st.j_theta = row_a * (inv_s / leg.proximal.length);
+    st.j_beta = row_t * (-inv_s / leg.distal.length);
+    st.theta_dot = st.j_theta.dot(vel);
+    st.beta_dot = st.j_beta.dot(vel);
+    Ok(row_a)
+}
+
+/// Per-leg acceleration kernel of [`acceleration`].
+#[inline(always)]
+pub(crate) fn leg_acceleration(leg: &Leg, st: &mut LegState, vel: &Vector3<f64>, acc: &Vector3<f64>) {
+    let l1 = leg.proximal.length;
+    let l2 = leg.distal.length;
+    let w = vel.z;
+    let a_b = Vector2::new(acc.x, acc.y) + perp(st.r) * acc.z - st.r * (w * w);
+    let td2 = st.theta_dot * st.theta_dot;
+    let bd2 = st.beta_dot * st.beta_dot;
+    let inv_s = 1.0 / st.sin_bt;
+    st.theta_ddot = (st.e_beta.dot(&a_b) + l1 * td2 * st.cos_bt + l2 * bd2) * (inv_s / l1);
+    st.beta_ddot = -(st.e_theta.dot(&a_b) + l1 * td2 + l2 * bd2 * st.cos_bt) * (inv_s / l2);
+}
+
+/// Adds an actuated leg's row of `A`, its φ column scaled by `1/L`, to `ÃᵀÃ`.
+#[inline(always)]
+pub(crate) fn accumulate_ata(ata: &mut Matrix3<f64>, row_a: &Vector3<f64>, inv_len: f64) {
+    let a = Vector3::new(row_a.x, row_a.y, row_a.z * inv_len);
+    *ata += a * a.transpose();
+}
+
+/// Stores the singularity measures of a sample and fails below the thresholds: the normalised
+/// determinant `det(ÃᵀÃ) / (tr(ÃᵀÃ)/3)³` for the parallel (type-2) case.
+#[inline(always)]
+pub(crate) fn finish_measures(data: &mut Data, ata: Matrix3<f64>, leg_min: f64) -> Result<(), Error> {
     let tr = ata.trace() / 3.0;
     let measure = if tr > 0.0 {
         (ata.determinant() / (tr * tr * tr)).max(0.0)
@@ -151,21 +173,49 @@ pub fn velocity(model: &Mechanism, data: &mut Data, vel: &Vector3<f64>) -> Resul
     Ok(())
 }
 
+/// Inverse position kinematics (eq. 1–10): fills each leg's joints, link directions and
+/// `sin/cos(β−θ)` for the platform pose `pos = (x, y, φ)`.
+///
+/// Errors: [`Error::Unreachable`] naming the leg when `|A_i B_i|` lies outside `[|l1−l2|, l1+l2]`.
+pub fn position(model: &Mechanism, data: &mut Data, pos: &Vector3<f64>) -> Result<(), Error> {
+    let (s, c) = pos.z.sin_cos();
+    data.rotation = (c, s);
+    let centre = Vector2::new(pos.x, pos.y);
+    for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
+        leg_position(i, leg, st, centre, (c, s), pos)?;
+    }
+    Ok(())
+}
+
+/// Velocity kinematics (eq. 11–12): fills each leg's inverse-Jacobian rows and joint rates for
+/// platform velocity `vel`, after [`position`].
+///
+/// Row `i` of eq. (11) is `A_i = [e_βᵀ, r_i × e_β]` and `B_ii = l1 sin(β_i − θ_i)`, so
+/// `θ̇_i = A_i ẋ / B_ii`. Also updates the singularity measures over the actuated legs.
+///
+/// Errors: [`Error::Singular`] when a leg or the actuated `A` is singular.
+pub fn velocity(model: &Mechanism, data: &mut Data, vel: &Vector3<f64>) -> Result<(), Error> {
+    let inv_len = data.inv_length_scale;
+    let threshold = data.thresholds.leg;
+    let mut ata = Matrix3::zeros();
+    let mut leg_min = f64::INFINITY;
+    for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
+        let row_a = leg_velocity(i, leg, st, vel, threshold)?;
+        leg_min = leg_min.min(st.sin_bt.abs());
+        if leg.actuated {
+            accumulate_ata(&mut ata, &row_a, inv_len);
+        }
+    }
+    finish_measures(data, ata, leg_min)
+}
+
 /// Acceleration kinematics (time derivative of eq. 11): fills `θ̈_i`, `β̈_i` for platform
 /// velocity `vel` and acceleration `acc`, after [`velocity`].
 ///
 /// From `a_B = l1 θ̈ e_θ⊥ − l1 θ̇² e_θ + l2 β̈ e_β⊥ − l2 β̇² e_β` projected on `e_β` and `e_θ`.
 pub fn acceleration(model: &Mechanism, data: &mut Data, vel: &Vector3<f64>, acc: &Vector3<f64>) {
-    let w = vel.z;
-    let a_c = Vector2::new(acc.x, acc.y);
     for (leg, st) in model.legs.iter().zip(data.legs.iter_mut()) {
-        let l1 = leg.proximal.length;
-        let l2 = leg.distal.length;
-        let a_b = a_c + perp(st.r) * acc.z - st.r * (w * w);
-        let td2 = st.theta_dot * st.theta_dot;
-        let bd2 = st.beta_dot * st.beta_dot;
-        st.theta_ddot = (st.e_beta.dot(&a_b) + l1 * td2 * st.cos_bt + l2 * bd2) / (l1 * st.sin_bt);
-        st.beta_ddot = -(st.e_theta.dot(&a_b) + l1 * td2 + l2 * bd2 * st.cos_bt) / (l2 * st.sin_bt);
+        leg_acceleration(leg, st, vel, acc);
     }
 }
 
