@@ -11,8 +11,10 @@ use std::path::Path;
 use std::time::Duration;
 
 fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml")))
-        .expect("bundled scenario")
+    Scenario::from_file(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml")),
+    )
+    .expect("bundled scenario")
 }
 
 fn one_sample(c: &mut Criterion) {
@@ -20,7 +22,9 @@ fn one_sample(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     for name in ["3rrr", "4rrr", "prrr_2rrr"] {
         let sc = scenario(name);
-        let model = sc.mechanism_at(sc.sweep.delta.first().copied()).expect("model");
+        let model = sc
+            .mechanism_at(sc.sweep.delta.first().copied())
+            .expect("model");
         let mut data = Data::new(&model);
         let m = Motion {
             pos: Vector3::new(0.03, -0.02, 0.4),
@@ -43,7 +47,9 @@ fn one_cell(c: &mut Criterion) {
     g.sample_size(10).measurement_time(Duration::from_secs(5));
     for name in ["3rrr", "4rrr", "prrr_2rrr"] {
         let sc = scenario(name);
-        let model = sc.mechanism_at(sc.sweep.delta.first().copied()).expect("model");
+        let model = sc
+            .mechanism_at(sc.sweep.delta.first().copied())
+            .expect("model");
         let traj = sc.trajectory.build().expect("trajectory");
         g.throughput(Throughput::Elements(traj.n_samples() as u64));
         let mut data = Data::new(&model);
@@ -55,7 +61,10 @@ fn one_cell(c: &mut Criterion) {
 }
 
 fn table2_sweep(c: &mut Criterion) {
-    let scenarios: Vec<Scenario> = ["3rrr", "4rrr", "prrr_2rrr"].iter().map(|n| scenario(n)).collect();
+    let scenarios: Vec<Scenario> = ["3rrr", "4rrr", "prrr_2rrr"]
+        .iter()
+        .map(|n| scenario(n))
+        .collect();
     let samples: u64 = scenarios
         .iter()
         .map(|s| (sweep::cells(s).len() * s.trajectory.build().expect("t").n_samples()) as u64)
@@ -63,7 +72,9 @@ fn table2_sweep(c: &mut Criterion) {
     let mut g = c.benchmark_group("table2_sweep_all_cores");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     g.throughput(Throughput::Elements(samples));
-    g.bench_function("72_cells", |b| b.iter(|| sweep::run(&scenarios).expect("sweep")));
+    g.bench_function("72_cells", |b| {
+        b.iter(|| sweep::run(&scenarios).expect("sweep"))
+    });
     g.finish();
 }
 

@@ -73,10 +73,7 @@ pub fn powers(actuator_powers: impl IntoIterator<Item = f64>) -> Energies {
 
 /// Actuator powers at the last inverse-dynamics sample: `τ_i θ̇_i` for each actuated base
 /// revolute, then `f_k v_k` for each actuated guide (`v_k = 0`: guides are held fixed).
-pub fn actuator_powers<'a>(
-    model: &'a Mechanism,
-    data: &'a Data,
-) -> impl Iterator<Item = f64> + 'a {
+pub fn actuator_powers<'a>(model: &'a Mechanism, data: &'a Data) -> impl Iterator<Item = f64> + 'a {
     let rotary = model
         .legs
         .iter()
@@ -127,6 +124,8 @@ pub struct EnergyTotals {
     pub peak_guide_force: Vec<f64>,
     /// Kinetic energy at the first and last sample (J).
     pub kinetic: (f64, f64),
+    /// Gravitational potential energy at the first and last sample (J).
+    pub potential: (f64, f64),
     /// Smallest leg-singularity measure met (`|sin(β−θ)|`).
     pub min_leg_measure: f64,
     /// Smallest parallel-singularity measure met (normalised determinant).
@@ -149,6 +148,7 @@ pub fn trajectory_energy(
     let mut peak = vec![0.0_f64; n];
     let mut peak_f = vec![0.0_f64; n];
     let mut ke = (0.0, 0.0);
+    let mut pe = (0.0, 0.0);
     let (mut min_leg, mut min_par) = (f64::INFINITY, f64::INFINITY);
     for_each_sample(model, traj, data, |s, d| {
         let p = powers(actuator_powers(model, d));
@@ -170,10 +170,11 @@ pub fn trajectory_energy(
         min_par = min_par.min(d.parallel_measure);
         if s.index == 0 || s.index == last {
             let k = dynamics::kinetic_energy(model, d, &s.motion.vel, s.motion.pos.z);
+            let u = dynamics::potential_energy(model, d, &s.motion.pos);
             if s.index == 0 {
-                ke.0 = k;
+                (ke.0, pe.0) = (k, u);
             } else {
-                ke.1 = k;
+                (ke.1, pe.1) = (k, u);
             }
         }
     })?;
@@ -183,6 +184,7 @@ pub fn trajectory_energy(
         peak_torque: peak,
         peak_guide_force: peak_f,
         kinetic: ke,
+        potential: pe,
         min_leg_measure: min_leg,
         min_parallel_measure: min_par,
         samples: traj.n_samples(),

@@ -129,7 +129,12 @@ pub(crate) fn leg_velocity(
 
 /// Per-leg acceleration kernel of [`acceleration`].
 #[inline(always)]
-pub(crate) fn leg_acceleration(leg: &Leg, st: &mut LegState, vel: &Vector3<f64>, acc: &Vector3<f64>) {
+pub(crate) fn leg_acceleration(
+    leg: &Leg,
+    st: &mut LegState,
+    vel: &Vector3<f64>,
+    acc: &Vector3<f64>,
+) {
     let l1 = leg.proximal.length;
     let l2 = leg.distal.length;
     let w = vel.z;
@@ -151,7 +156,11 @@ pub(crate) fn accumulate_ata(ata: &mut Matrix3<f64>, row_a: &Vector3<f64>, inv_l
 /// Stores the singularity measures of a sample and fails below the thresholds: the normalised
 /// determinant `det(ÃᵀÃ) / (tr(ÃᵀÃ)/3)³` for the parallel (type-2) case.
 #[inline(always)]
-pub(crate) fn finish_measures(data: &mut Data, ata: Matrix3<f64>, leg_min: f64) -> Result<(), Error> {
+pub(crate) fn finish_measures(
+    data: &mut Data,
+    ata: Matrix3<f64>,
+    leg_min: f64,
+) -> Result<(), Error> {
     let tr = ata.trace() / 3.0;
     let measure = if tr > 0.0 {
         (ata.determinant() / (tr * tr * tr)).max(0.0)

@@ -13,6 +13,9 @@
 //! 4. report (renders);
 //! 5. `xtask` (the command line).
 
+// Checks are written `!(x >= bound)` on purpose: a NaN fails them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod agreement;
 pub mod collision;
 pub mod data;

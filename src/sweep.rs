@@ -40,7 +40,9 @@ pub fn run_cell(scenario: &Scenario, cell: &Cell) -> Result<CellResult, Error> {
             "{}: cell φ = {:.3}°{}: {e}",
             scenario.path.display(),
             cell.phi.to_degrees(),
-            cell.delta.map(|d| format!(", δ = {d} m")).unwrap_or_default()
+            cell.delta
+                .map(|d| format!(", δ = {d} m"))
+                .unwrap_or_default()
         ))
     })?;
     Ok(CellResult {
@@ -67,4 +69,21 @@ pub fn run(scenarios: &[Scenario]) -> Result<Vec<CellResult>, Error> {
         .flat_map(|s| cells(s).into_iter().map(move |c| (s, c)))
         .collect();
     jobs.par_iter().map(|(s, c)| run_cell(s, c)).collect()
+}
+
+/// Every cell of every scenario's sweep, in parallel, each with its own outcome (a cell that is
+/// unreachable or singular does not stop the others). In scenario, then grid order; the `usize`
+/// is the scenario's index in `scenarios`.
+pub fn run_each(scenarios: &[Scenario]) -> Vec<(usize, Cell, Result<CellResult, Error>)> {
+    let jobs: Vec<(usize, Cell)> = scenarios
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| cells(s).into_iter().map(move |c| (k, c)))
+        .collect();
+    jobs.into_par_iter()
+        .map(|(k, c)| {
+            let r = run_cell(&scenarios[k], &c);
+            (k, c, r)
+        })
+        .collect()
 }

@@ -100,10 +100,18 @@ fn jacobian_matches_finite_differences_of_ik() {
                 let plus = kinematics::inverse_kinematics(&model, &(m.pos + e)).unwrap();
                 let minus = kinematics::inverse_kinematics(&model, &(m.pos - e)).unwrap();
                 for (i, (row_t, row_b)) in rows.iter().enumerate() {
-                    let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+                    let wrap = |a: f64| {
+                        (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                            - std::f64::consts::PI
+                    };
                     let dt = wrap(plus[i].0 - minus[i].0) / (2.0 * h);
                     let db = wrap(plus[i].1 - minus[i].1) / (2.0 * h);
-                    assert!((dt - row_t[k]).abs() < 1e-6 * (1.0 + row_t[k].abs()), "{}: dθ{i}/dx{k}: fd {dt} vs {}", model.name, row_t[k]);
+                    assert!(
+                        (dt - row_t[k]).abs() < 1e-6 * (1.0 + row_t[k].abs()),
+                        "{}: dθ{i}/dx{k}: fd {dt} vs {}",
+                        model.name,
+                        row_t[k]
+                    );
                     assert!((db - row_b[k]).abs() < 1e-6 * (1.0 + row_b[k].abs()));
                 }
             }
@@ -124,7 +132,11 @@ fn joint_accelerations_match_finite_differences_of_rates() {
                 continue;
             }
             checked += 1;
-            let acc: Vec<(f64, f64)> = data.legs.iter().map(|l| (l.theta_ddot, l.beta_ddot)).collect();
+            let acc: Vec<(f64, f64)> = data
+                .legs
+                .iter()
+                .map(|l| (l.theta_ddot, l.beta_ddot))
+                .collect();
             // Rates along the motion x(t) = x + v t + a t²/2 at t = ±h.
             let rates = |t: f64| {
                 let mut d = Data::new(&model);
@@ -132,7 +144,10 @@ fn joint_accelerations_match_finite_differences_of_rates() {
                 let vel = m.vel + m.acc * t;
                 kinematics::position(&model, &mut d, &pos).unwrap();
                 kinematics::velocity(&model, &mut d, &vel).unwrap();
-                d.legs.iter().map(|l| (l.theta_dot, l.beta_dot)).collect::<Vec<_>>()
+                d.legs
+                    .iter()
+                    .map(|l| (l.theta_dot, l.beta_dot))
+                    .collect::<Vec<_>>()
             };
             let (p, q) = (rates(h), rates(-h));
             for i in 0..model.n_legs() {
@@ -166,7 +181,11 @@ fn virtual_work_agrees_with_lagrange_multipliers() {
                     worst = worst.max(rel_diff(&data.guide_force, &sol.guide_force));
                 }
             }
-            assert!(worst < 1e-9, "{} g = {g}: relative difference {worst:e}", model.name);
+            assert!(
+                worst < 1e-9,
+                "{} g = {g}: relative difference {worst:e}",
+                model.name
+            );
         }
     }
 }
@@ -190,7 +209,12 @@ fn weighted_split_agrees_with_lagrange_and_minimises_the_weighted_norm() {
         assert_eq!(null.ncols(), 1);
         let cost = |t: &[f64]| t.iter().zip(&weights).map(|(t, w)| w * t * t).sum::<f64>();
         for c in [-0.1, 0.1] {
-            let t2: Vec<f64> = data.tau.iter().enumerate().map(|(i, t)| t + c * null[(i, 0)]).collect();
+            let t2: Vec<f64> = data
+                .tau
+                .iter()
+                .enumerate()
+                .map(|(i, t)| t + c * null[(i, 0)])
+                .collect();
             assert!(cost(&t2) > cost(&data.tau));
             let w2 = dynamics::platform_wrench(&model, &data, &t2);
             assert!((w2 - data.wrench).amax() < 1e-9 * data.wrench.amax().max(1.0));
@@ -235,7 +259,12 @@ fn static_hand_solved_case_platform_weight() {
     let g = 9.81;
     let expect = [m * g * 0.4 / 2.0, 0.0, -m * g * 0.4 / 2.0];
     for i in 0..3 {
-        assert!((tau[i] - expect[i]).abs() < 1e-9, "τ{i} = {} vs {}", tau[i], expect[i]);
+        assert!(
+            (tau[i] - expect[i]).abs() < 1e-9,
+            "τ{i} = {} vs {}",
+            tau[i],
+            expect[i]
+        );
     }
 }
 
@@ -249,7 +278,12 @@ fn static_hand_solved_case_proximal_link_weight() {
     let g = 9.81;
     let expect = [m * g * 0.2, 0.0, -m * g * 0.2];
     for i in 0..3 {
-        assert!((tau[i] - expect[i]).abs() < 1e-9, "τ{i} = {} vs {}", tau[i], expect[i]);
+        assert!(
+            (tau[i] - expect[i]).abs() < 1e-9,
+            "τ{i} = {} vs {}",
+            tau[i],
+            expect[i]
+        );
     }
 }
 
@@ -273,7 +307,12 @@ fn pure_rotation_hand_solved_case() {
     let f = i_p * alpha / 0.2;
     let expect = [f * 0.4, 0.0, f * 0.4];
     for i in 0..3 {
-        assert!((tau[i] - expect[i]).abs() < 1e-9 * f, "τ{i} = {} vs {}", tau[i], expect[i]);
+        assert!(
+            (tau[i] - expect[i]).abs() < 1e-9 * f,
+            "τ{i} = {} vs {}",
+            tau[i],
+            expect[i]
+        );
     }
 }
 
@@ -301,7 +340,11 @@ fn work_energy_theorem_rest_to_rest_without_gravity() {
         let net = e.energy[Accounting::Net.index()];
         let abs = e.energy[Accounting::Absolute.index()];
         assert!(abs > 0.1, "{}: trivial motion", model.name);
-        assert!(net.abs() < 1e-9 * abs, "{}: net {net} vs |E| {abs}", model.name);
+        assert!(
+            net.abs() < 1e-9 * abs,
+            "{}: net {net} vs |E| {abs}",
+            model.name
+        );
         assert!(e.kinetic.0.abs() < 1e-15 && e.kinetic.1.abs() < 1e-15);
     }
 }
@@ -314,7 +357,10 @@ fn work_energy_theorem_mid_motion_with_gravity() {
         let model = with_gravity(&base, 9.81);
         let err = |dt: f64| {
             let traj = Trajectory::through(
-                &[Vector3::new(-0.05, -0.03, 0.1), Vector3::new(0.06, 0.04, 0.6)],
+                &[
+                    Vector3::new(-0.05, -0.03, 0.1),
+                    Vector3::new(0.06, 0.04, 0.6),
+                ],
                 &[0.5],
                 Profile::Septic,
                 dt,
@@ -357,7 +403,11 @@ fn guide_force_does_no_work_and_balances_the_carriage() {
     let k = model.guided_legs().next().unwrap();
     let sol = lagrange::inverse_dynamics(&model, &m, &data.inv_weights).unwrap();
     let u = model.legs[k].guide.as_ref().unwrap().direction;
-    assert_relative_eq!(data.guide_force[k], u.dot(&sol.reaction_base[k]), max_relative = 1e-9);
+    assert_relative_eq!(
+        data.guide_force[k],
+        u.dot(&sol.reaction_base[k]),
+        max_relative = 1e-9
+    );
     assert!(data.guide_force[k].abs() > 1e-3);
 }
 
@@ -386,7 +436,9 @@ fn unreachable_pose_names_the_leg_and_sample() {
     let mut data = Data::new(&model);
     let err = energy::trajectory_energy(&model, &traj, &mut data).unwrap_err();
     match &err {
-        Error::Unreachable { leg, at: Some(at), .. } => {
+        Error::Unreachable {
+            leg, at: Some(at), ..
+        } => {
             assert!(*leg < 3);
             assert!(at.index > 0 && at.time > 0.0);
         }
@@ -406,9 +458,18 @@ fn singular_configuration_is_an_error_not_a_nan() {
     let b = a + dir * 0.8;
     let c = b - model.legs[0].attach;
     let mut data = Data::new(&model);
-    let r = dynamics::inverse_dynamics(&model, &mut data, &Motion::at_rest(Vector3::new(c.x, c.y, 0.0)));
+    let r = dynamics::inverse_dynamics(
+        &model,
+        &mut data,
+        &Motion::at_rest(Vector3::new(c.x, c.y, 0.0)),
+    );
     match r {
-        Err(Error::Singular { kind: Singularity::Leg, leg: Some(0), .. }) | Err(Error::Unreachable { leg: 0, .. }) => {}
+        Err(Error::Singular {
+            kind: Singularity::Leg,
+            leg: Some(0),
+            ..
+        })
+        | Err(Error::Unreachable { leg: 0, .. }) => {}
         other => panic!("expected a leg singularity, got {other:?}"),
     }
     // Parallel singularity: a 3RRR whose three distal links all point at the platform centre.
@@ -424,9 +485,13 @@ fn singular_configuration_is_an_error_not_a_nan() {
         leg.base = elbow + (e * 0.3 + t * (0.4f64.powi(2) - 0.09).sqrt());
         leg.branch = pkm_harness::mechanism::Branch::Positive;
     }
-    let r2 = dynamics::inverse_dynamics(&m2, &mut Data::new(&m2), &Motion::at_rest(Vector3::zeros()));
+    let r2 =
+        dynamics::inverse_dynamics(&m2, &mut Data::new(&m2), &Motion::at_rest(Vector3::zeros()));
     match r2 {
-        Err(Error::Singular { kind: Singularity::Parallel, .. }) => {}
+        Err(Error::Singular {
+            kind: Singularity::Parallel,
+            ..
+        }) => {}
         other => panic!("expected a parallel singularity, got {other:?}"),
     }
 }

@@ -55,13 +55,19 @@ fn unknown_field_is_named() {
 #[test]
 fn missing_field_is_named() {
     let t = base_text().replace("inertia = 0.000563\n", "");
-    assert_names(&load_err(&t), &["bad.toml", "platform", "missing field `inertia`"]);
+    assert_names(
+        &load_err(&t),
+        &["bad.toml", "platform", "missing field `inertia`"],
+    );
 }
 
 #[test]
 fn non_positive_length_and_mass_are_named() {
     let t = base_text().replacen("length = 0.4", "length = -0.4", 1);
-    assert_names(&load_err(&t), &["bad.toml", "legs[0].proximal.length", "positive"]);
+    assert_names(
+        &load_err(&t),
+        &["bad.toml", "legs[0].proximal.length", "positive"],
+    );
     let t = base_text().replace("mass = 0.1421", "mass = 0.0");
     assert_names(&load_err(&t), &["bad.toml", "platform.mass", "positive"]);
 }
@@ -69,17 +75,23 @@ fn non_positive_length_and_mass_are_named() {
 #[test]
 fn zero_guide_direction_is_named() {
     let t = base_text().replace("direction = [1.0, 0.0]", "direction = [0.0, 0.0]");
-    assert_names(&load_err(&t), &["bad.toml", "legs[2].guide.direction", "zero"]);
+    assert_names(
+        &load_err(&t),
+        &["bad.toml", "legs[2].guide.direction", "zero"],
+    );
 }
 
 #[test]
 fn leg_count_must_match_the_platform() {
-    let t = base_text().replacen(
-        "attachments = [",
-        "attachments = [[0.0, 0.0], ",
-        1,
+    let t = base_text().replacen("attachments = [", "attachments = [[0.0, 0.0], ", 1);
+    assert_names(
+        &load_err(&t),
+        &[
+            "bad.toml",
+            "platform.attachments",
+            "4 attachment points for 3 legs",
+        ],
     );
-    assert_names(&load_err(&t), &["bad.toml", "platform.attachments", "4 attachment points for 3 legs"]);
 }
 
 #[test]
@@ -91,7 +103,10 @@ fn bad_branch_profile_accounting_and_timing_are_named() {
     let t = base_text().replace("accounting = \"no_regeneration\"", "accounting = \"magic\"");
     assert_names(&load_err(&t), &["energy.accounting", "magic"]);
     let t = base_text().replace("vertical_duration = 0.1", "vertical_duration = 0.1005");
-    assert_names(&load_err(&t), &["trajectory.vertical_duration", "whole number"]);
+    assert_names(
+        &load_err(&t),
+        &["trajectory.vertical_duration", "whole number"],
+    );
     let t = base_text().replace("inertia_about = \"proximal\"", "inertia_about = \"tip\"");
     assert_names(&load_err(&t), &["links.distal.inertia_about", "tip"]);
 }
@@ -110,6 +125,8 @@ fn syntax_error_names_the_line() {
 
 #[test]
 fn missing_file_is_an_io_error_naming_it() {
-    let e = Scenario::from_file("no/such/scenario.toml").unwrap_err().to_string();
+    let e = Scenario::from_file("no/such/scenario.toml")
+        .unwrap_err()
+        .to_string();
     assert_names(&e, &["no/such/scenario.toml"]);
 }

@@ -7,7 +7,10 @@ use std::io::Write;
 
 fn write_tmp(dir: &tempfile::TempDir, name: &str, text: &str) -> std::path::PathBuf {
     let p = dir.path().join(name);
-    std::fs::File::create(&p).unwrap().write_all(text.as_bytes()).unwrap();
+    std::fs::File::create(&p)
+        .unwrap()
+        .write_all(text.as_bytes())
+        .unwrap();
     p
 }
 
@@ -32,9 +35,21 @@ fn torques_table_has_the_documented_columns_and_matches_the_model() {
         "x,y,phi,xd,yd,phid,xdd,ydd,phidd,theta_1,theta_2,theta_3,thetad_1,thetad_2,thetad_3,tau_1,tau_2,tau_3,f_guide_1"
     );
     // At rest without gravity every torque is zero; under acceleration it is not.
-    let row2: Vec<f64> = text.lines().nth(2).unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    let row2: Vec<f64> = text
+        .lines()
+        .nth(2)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
     assert!(row2[15..19].iter().all(|t| t.abs() < 1e-15));
-    let row1: Vec<f64> = text.lines().nth(1).unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    let row1: Vec<f64> = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
     let tau = pkm_harness::dynamics::torques(&model, &states[0]).unwrap();
     for i in 0..3 {
         assert_eq!(row1[15 + i], tau[i]);
@@ -48,7 +63,10 @@ fn bad_rows_fail_with_their_line_number() {
     let ok = "0,0,0,0,0,0,0,0,0\n";
     let p = write_tmp(&dir, "a.csv", &format!("{head}{ok}0,0,zero,0,0,0,0,0,0\n"));
     let e = tables::read_states(&p).unwrap_err().to_string();
-    assert!(e.contains(":3:") && e.contains("phi") && e.contains("zero"), "{e}");
+    assert!(
+        e.contains(":3:") && e.contains("phi") && e.contains("zero"),
+        "{e}"
+    );
     let p = write_tmp(&dir, "b.csv", &format!("{head}{ok}{ok}0,0,0\n"));
     let e = tables::read_states(&p).unwrap_err().to_string();
     assert!(e.contains(":4:"), "{e}");
@@ -59,8 +77,13 @@ fn bad_rows_fail_with_their_line_number() {
     let p = write_tmp(&dir, "d.csv", &format!("{head}{ok}0.9,0,0,0,0,0,0,0,0\n"));
     let states = tables::read_states(&p).unwrap();
     let model = common::bundled("3rrr").mechanism;
-    let e = tables::torques_csv(&model, &states, "d.csv").unwrap_err().to_string();
-    assert!(e.starts_with("d.csv:3:") && e.contains("unreachable"), "{e}");
+    let e = tables::torques_csv(&model, &states, "d.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("d.csv:3:") && e.contains("unreachable"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -68,7 +91,10 @@ fn atomic_write_leaves_no_temporary_file() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("out.csv");
     tables::write_atomic(&p, b"a,b\n").unwrap();
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 1);
     assert_eq!(std::fs::read(&p).unwrap(), b"a,b\n");
     // Unwritable target: an error naming the path, nothing left behind.
