@@ -103,6 +103,8 @@ pub struct Data {
     pub thresholds: Thresholds,
     /// `(cos φ, sin φ)` of the last [`crate::kinematics::position`] call.
     pub rotation: (f64, f64),
+    /// The φ that `rotation` belongs to (a raster holds φ constant: no trigonometry per sample).
+    pub rotation_phi: f64,
     /// `1 /` [`Mechanism::length_scale`] of the model this workspace was made for.
     pub inv_length_scale: f64,
 }
@@ -122,8 +124,20 @@ impl Data {
             leg_measure: 1.0,
             thresholds: Thresholds::default(),
             rotation: (1.0, 0.0),
+            rotation_phi: 0.0,
             inv_length_scale: 1.0 / model.length_scale(),
         }
+    }
+
+    /// `(cos φ, sin φ)`, recomputed only when φ differs from the last call's.
+    #[inline(always)]
+    pub fn rotation_for(&mut self, phi: f64) -> (f64, f64) {
+        if phi != self.rotation_phi {
+            let (s, c) = phi.sin_cos();
+            self.rotation = (c, s);
+            self.rotation_phi = phi;
+        }
+        self.rotation
     }
 
     /// Proximal joint angles `θ_i` of the last sample.

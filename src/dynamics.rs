@@ -143,8 +143,7 @@ fn solve_spd3(g: &Matrix3<f64>, w: &Vector3<f64>) -> Option<Vector3<f64>> {
 pub fn inverse_dynamics(model: &Mechanism, data: &mut Data, m: &Motion) -> Result<(), Error> {
     // One fused pass over the legs (the same per-leg kernels as the staged functions in
     // `kinematics`, kept in registers): position, velocity, acceleration, inertia forces.
-    let (s, c) = m.pos.z.sin_cos();
-    data.rotation = (c, s);
+    let (c, s) = data.rotation_for(m.pos.z);
     let centre = Vector2::new(m.pos.x, m.pos.y);
     let (inv_len, threshold, g) = (data.inv_length_scale, data.thresholds.leg, model.gravity);
     let mut ata = Matrix3::zeros();

@@ -187,8 +187,7 @@ pub(crate) fn finish_measures(
 ///
 /// Errors: [`Error::Unreachable`] naming the leg when `|A_i B_i|` lies outside `[|l1−l2|, l1+l2]`.
 pub fn position(model: &Mechanism, data: &mut Data, pos: &Vector3<f64>) -> Result<(), Error> {
-    let (s, c) = pos.z.sin_cos();
-    data.rotation = (c, s);
+    let (c, s) = data.rotation_for(pos.z);
     let centre = Vector2::new(pos.x, pos.y);
     for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
         leg_position(i, leg, st, centre, (c, s), pos)?;
