@@ -130,7 +130,10 @@ pub fn checks(r: &SimulationReport) -> Vec<Check> {
                 sc,
                 "every redundancy-split rotation simulated",
                 false,
-                format!("{} rotations skipped (singular motor triple)", r.skipped_splits.len()),
+                format!(
+                    "{} rotations skipped (singular motor triple)",
+                    r.skipped_splits.len()
+                ),
             ));
         }
     }
@@ -139,10 +142,13 @@ pub fn checks(r: &SimulationReport) -> Vec<Check> {
         let (run, e) = runs
             .iter()
             .map(|run| (*run, run.summary.energy[k]))
-            .fold(None, |acc: Option<(&Run, crate::simulation::EnergyComparison)>, (run, e)| match acc {
-                Some((_, b)) if !(e.rel_error > b.rel_error) => acc,
-                _ => Some((run, e)),
-            })
+            .fold(
+                None,
+                |acc: Option<(&Run, crate::simulation::EnergyComparison)>, (run, e)| match acc {
+                    Some((_, b)) if !(e.rel_error > b.rel_error) => acc,
+                    _ => Some((run, e)),
+                },
+            )
             .unwrap_or((&r.motion, r.motion.summary.energy[k]));
         out.push(Check::at_most(
             sc,
@@ -175,10 +181,13 @@ pub fn checks(r: &SimulationReport) -> Vec<Check> {
     let gap = all_motion
         .clone()
         .map(|run| &run.summary.max_closure_gap)
-        .fold(None, |acc: Option<&crate::simulation::Extreme>, g| match acc {
-            Some(b) if !(g.value > b.value) => acc,
-            _ => Some(g),
-        });
+        .fold(
+            None,
+            |acc: Option<&crate::simulation::Extreme>, g| match acc {
+                Some(b) if !(g.value > b.value) => acc,
+                _ => Some(g),
+            },
+        );
     if let Some(g) = gap {
         out.push(Check::at_most(
             sc,
@@ -190,8 +199,16 @@ pub fn checks(r: &SimulationReport) -> Vec<Check> {
         ));
     }
     let pose = all_motion
-        .map(|run| (run.summary.max_pose_error.value, run.summary.max_pose_error.time))
-        .fold((0.0, 0.0), |a, b| if b.0 > a.0 || b.0.is_nan() { b } else { a });
+        .map(|run| {
+            (
+                run.summary.max_pose_error.value,
+                run.summary.max_pose_error.time,
+            )
+        })
+        .fold(
+            (0.0, 0.0),
+            |a, b| if b.0 > a.0 || b.0.is_nan() { b } else { a },
+        );
     out.push(Check::at_most(
         sc,
         "max platform pose error (motion-driven)",

@@ -95,7 +95,7 @@ pub struct SimulationSpec {
     /// Aim the position motors at the pose `p − (dt²/12) p̈` instead of `p`, so the discrete
     /// accelerations the motors impose match the analytic ones to O(dt⁴) (see
     /// `crate::simulation::drive::target_pose`). Default true: without it the 3RRR's relative
-    /// max torque error at 1 ms is 5.4e-4 (at the ends of the 0.1 s raster steps) instead of
+    /// max torque error at 1 ms is 4.0e-4 (at the ends of the 0.1 s raster steps) instead of
     /// 3.4e-6, and a 4RRR's individual split torques 3.6e-2 instead of 2.1e-4.
     pub target_correction: bool,
     /// Mass of the guide slider body that carries a (P)RRR leg's base revolute (kg). NOT IN

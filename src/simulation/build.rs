@@ -306,7 +306,11 @@ impl Rig {
 
     /// Retargets leg `i`'s base position motor.
     pub fn set_base_target(&mut self, i: usize, theta: f64, stiffness: f64) {
-        if let Some(j) = self.world.impulse_joints.get_mut(self.legs[i].base_joint, false) {
+        if let Some(j) = self
+            .world
+            .impulse_joints
+            .get_mut(self.legs[i].base_joint, false)
+        {
             j.data
                 .set_motor_position(JointAxis::AngX, wrap_pi(theta), stiffness, 0.0);
         }
@@ -346,8 +350,12 @@ impl Rig {
         let j = self.joint(g.handle);
         let b1 = &self.world.bodies[j.body1()];
         let b2 = &self.world.bodies[j.body2()];
-        let p1 = b1.position().transform_point(j.data.local_frame1.translation);
-        let p2 = b2.position().transform_point(j.data.local_frame2.translation);
+        let p1 = b1
+            .position()
+            .transform_point(j.data.local_frame1.translation);
+        let p2 = b2
+            .position()
+            .transform_point(j.data.local_frame2.translation);
         let d = p2 - p1;
         match g.axis {
             Some(a) => {

@@ -261,7 +261,11 @@ pub fn run(
         for (leg, b) in model.legs.iter().zip(&a.joint_b) {
             let p = pp.transform_point(build::v(leg.attach));
             let e = (p.x - b.x).hypot(p.y - b.y);
-            pose_error = if e.is_finite() { pose_error.max(e) } else { f64::NAN };
+            pose_error = if e.is_finite() {
+                pose_error.max(e)
+            } else {
+                f64::NAN
+            };
         }
         if !(pose_error <= pose_bound) {
             let what = if open_loop {

@@ -174,7 +174,11 @@ pub fn error_stats(
     }
     ErrorStats {
         peak: pk,
-        rel_rms: if n > 0 { (s2 / n as f64).sqrt() / pk } else { 0.0 },
+        rel_rms: if n > 0 {
+            (s2 / n as f64).sqrt() / pk
+        } else {
+            0.0
+        },
         rel_max: mx / pk,
         max_at: at,
         scored: n,
@@ -212,7 +216,11 @@ pub(crate) fn summarise(
         .iter()
         .enumerate()
         .map(|(i, &p)| {
-            p.then(|| error_stats(steps, scored, None, |s| (s.tau_analytic[i], s.tau_measured[i])))
+            p.then(|| {
+                error_stats(steps, scored, None, |s| {
+                    (s.tau_analytic[i], s.tau_measured[i])
+                })
+            })
         })
         .collect();
     let guide = guided

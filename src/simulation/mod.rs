@@ -6,6 +6,7 @@
 //!   (closed loops are real joints), initial state from the analytic inverse kinematics;
 //! * [`drive`] — one run along a trajectory;
 //! * [`measure`] — the per-sample records and their summary statistics;
+//! * [`link`] — a single motorised link with the same conventions (for hand-solved checks);
 //! * [`validate_scenario`] — everything the harness runs for one scenario.
 //!
 //! # The runs
@@ -39,6 +40,7 @@
 
 pub mod build;
 pub mod drive;
+pub mod link;
 pub mod measure;
 
 pub use build::Actuation;
@@ -229,7 +231,9 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
         .collect();
     // In order, so the reported error is the same whatever the thread count.
     let mut runs = results.into_iter().collect::<Result<Vec<_>, _>>()?;
-    let open_loop = runs.pop().ok_or_else(|| Error::Invalid("no open-loop run".into()))?;
+    let open_loop = runs
+        .pop()
+        .ok_or_else(|| Error::Invalid("no open-loop run".into()))?;
     let motion = runs.remove(0);
     Ok(SimulationReport {
         scenario: scenario.name.clone(),
