@@ -9,6 +9,9 @@
 //! the actuator is a motor, see [`crate::simulation`]); energy relative error per accounting;
 //! kinetic-energy error; max closure gap; max pose error; open-loop drift.
 
+// Negated comparisons are deliberate: a NaN must count as exceeding a bound or a maximum.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::Check;
 use crate::energy::Accounting;
 use crate::error::Error;

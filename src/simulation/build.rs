@@ -123,6 +123,7 @@ fn dynamic_body(
 /// `vel` (the caller passes the twist half a step *before* the first sample, `ẋ(t₀) − ẍ(t₀)
 /// dt/2`, because Rapier's symplectic Euler carries velocities at half steps).
 /// `actuation[i]` drives leg `i`'s base revolute; `targets` are the initial motor targets.
+#[allow(clippy::too_many_arguments)] // one call site; a struct would only rename them
 pub(crate) fn build(
     model: &Mechanism,
     data: &Data,

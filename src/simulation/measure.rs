@@ -8,6 +8,9 @@
 //! the rates at `t_n` as the mean of the half-step velocities before and after it (a central
 //! difference of the measured motion, O(dt²)). Kinetic energy and power use those rates.
 
+// Negated comparisons are deliberate: a NaN must count as exceeding a bound or a maximum.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use crate::energy::{Accounting, Energies};
 use crate::scenario::simulation::Scored;
 
