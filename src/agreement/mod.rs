@@ -2,6 +2,7 @@
 //! and turns each comparison into a [`Check`] with a value, a tolerance and a verdict.
 
 pub mod analytic;
+pub mod collision;
 
 /// How a check's value is judged against its tolerance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
