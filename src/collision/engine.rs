@@ -138,3 +138,20 @@ impl EngineBodies {
             })
     }
 }
+
+impl EngineBodies {
+    /// parry's intersection test between bodies `i` and `j` at `poses` (touching counts).
+    ///
+    /// Errors: a shape pair parry does not support (none of the shapes used here).
+    pub fn intersects(&self, poses: &[Pose], i: usize, j: usize) -> Result<bool, Error> {
+        query::intersection_test(&poses[i], self.shapes[i].as_ref(), &poses[j], self.shapes[j].as_ref())
+            .map(|d| d.intersecting)
+            .map_err(|_| {
+                Error::Invalid(format!(
+                    "parry: no intersection test between {} and {}",
+                    Body::from_index(i, self.n),
+                    Body::from_index(j, self.n)
+                ))
+            })
+    }
+}

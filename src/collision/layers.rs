@@ -77,8 +77,8 @@ pub fn run_around(len: usize, anchor: usize, ok: impl Fn(usize) -> bool) -> Opti
     Some((lo, hi))
 }
 
-/// Best assignment with at most `k` layers: the one whose feasible run around `anchor` is the
-/// longest (ties: the run reaching further up, then the first enumerated). Orientation `i` is
+/// Best assignment with at most `k` layers: the one whose feasible run around `anchor` reaches
+/// furthest up (ties: the longer run, then the first enumerated). Orientation `i` is
 /// feasible when `kinematic_ok[i]` and no pair of `masks[i]` (overlapping pairs at orientation
 /// `i`) shares a layer. Returns the assignment, the layers it uses and the run (`None` when even
 /// the anchor is infeasible), or `None` when the enumeration would exceed `limit` assignments.
@@ -95,7 +95,7 @@ pub fn best_range(
         return None;
     }
     let mut best: Option<(Vec<u32>, usize, Option<(usize, usize)>)> = None;
-    let score = |r: &Option<(usize, usize)>| r.map(|(lo, hi)| (hi - lo + 1, hi)).unwrap_or((0, 0));
+    let score = |r: &Option<(usize, usize)>| r.map(|(lo, hi)| (hi + 1, hi - lo + 1)).unwrap_or((0, 0));
     let mut layers = vec![0u32; n_bodies];
     enumerate(0, k as u32, 0, &mut layers, &mut |l, used| {
         let same = same_layer(pairs, l);

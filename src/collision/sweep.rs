@@ -54,15 +54,20 @@ pub struct Disagreement {
     pub pair: Pair,
     /// Analytic signed distance (m).
     pub analytic: f64,
-    /// parry's distance (m; 0 when touching or overlapping).
-    pub parry: f64,
+    /// parry's distance (m; 0 when touching or overlapping), where it was computed (within the
+    /// distance window of contact).
+    pub parry: Option<f64>,
 }
 
 /// Analytic-vs-parry agreement over (pose, pair) samples.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Agreement {
-    /// Samples compared (reachable poses × pairs, every layer).
+    /// Samples compared (reachable poses × pairs, every layer): the analytic distance's sign
+    /// against parry's intersection test.
     pub samples: usize,
+    /// Samples where parry's distance was computed too (analytic distance within the distance
+    /// window of contact).
+    pub distance_samples: usize,
     /// Samples with the same verdict (both apart, or both touching/overlapping).
     pub agree: usize,
     /// Samples with different verdicts but the analytic distance within the band of contact.
@@ -71,7 +76,7 @@ pub struct Agreement {
     pub failures: usize,
     /// The first [`MAX_LISTED`] failures, in sweep order.
     pub listed: Vec<Disagreement>,
-    /// Largest |analytic − parry| distance over the samples both call apart (m).
+    /// Largest |analytic − parry| distance over the distance samples both call apart (m).
     pub max_separated_error: f64,
     /// Where that largest difference occurred.
     pub worst_separated: Option<Disagreement>,
@@ -80,6 +85,7 @@ pub struct Agreement {
 impl Agreement {
     fn merge(&mut self, o: &Agreement) {
         self.samples += o.samples;
+        self.distance_samples += o.distance_samples;
         self.agree += o.agree;
         self.in_band += o.in_band;
         self.failures += o.failures;
@@ -88,7 +94,7 @@ impl Agreement {
                 self.listed.push(*d);
             }
         }
-        if o.max_separated_error > self.max_separated_error {
+        if o.worst_separated.is_some() && !(o.max_separated_error <= self.max_separated_error) {
             self.max_separated_error = o.max_separated_error;
             self.worst_separated = o.worst_separated;
         }
@@ -352,8 +358,7 @@ fn run_phi(ctx: &Ctx, positions: &[Vector2<f64>], phi: f64) -> Result<PhiRow, Er
         let mut collides = false;
         for (k, (&(a, b), pair)) in ctx.pair_index.iter().zip(&ctx.pairs).enumerate() {
             let da = shapes_buf[a].distance(&shapes_buf[b]);
-            let dp = ctx.engine.distance(&poses_buf, a, b)?;
-            if !(da.is_finite() && dp.is_finite()) {
+            if !da.is_finite() {
                 return Err(Error::Invalid(format!(
                     "collision: non-finite distance between {} and {} at (x = {}, y = {}, φ = {}°)",
                     pair.a,
@@ -365,28 +370,40 @@ fn run_phi(ctx: &Ctx, positions: &[Vector2<f64>], phi: f64) -> Result<PhiRow, Er
             }
             ag.samples += 1;
             let va = da <= 0.0;
-            let vp = dp <= 0.0;
-            let sample = || Disagreement {
-                pose: pos,
-                pair: *pair,
-                analytic: da,
-                parry: dp,
+            let vp = ctx.engine.intersects(&poses_buf, a, b)?;
+            // parry's distance too where it matters: near contact.
+            let dp = if da.abs() <= spec.distance_window {
+                let d = ctx.engine.distance(&poses_buf, a, b)?;
+                ag.distance_samples += 1;
+                if !va && !vp {
+                    let e = (da - d).abs();
+                    if !(e <= ag.max_separated_error) {
+                        ag.max_separated_error = e;
+                        ag.worst_separated = Some(Disagreement {
+                            pose: pos,
+                            pair: *pair,
+                            analytic: da,
+                            parry: Some(d),
+                        });
+                    }
+                }
+                Some(d)
+            } else {
+                None
             };
             if va == vp {
                 ag.agree += 1;
-                if !va {
-                    let e = (da - dp).abs();
-                    if e > ag.max_separated_error {
-                        ag.max_separated_error = e;
-                        ag.worst_separated = Some(sample());
-                    }
-                }
             } else if da.abs() <= spec.agreement_band {
                 ag.in_band += 1;
             } else {
                 ag.failures += 1;
                 if ag.listed.len() < MAX_LISTED {
-                    ag.listed.push(sample());
+                    ag.listed.push(Disagreement {
+                        pose: pos,
+                        pair: *pair,
+                        analytic: da,
+                        parry: dp,
+                    });
                 }
             }
             let bit = 1u128 << k;

@@ -31,6 +31,7 @@ pub(crate) struct FileCollision {
     min_parallel_measure: Option<f64>,
     agreement_band: Option<f64>,
     distance_tolerance: Option<f64>,
+    distance_window: Option<f64>,
     requested_phi_deg: Option<[f64; 2]>,
     max_layers: Option<usize>,
 }
@@ -96,6 +97,10 @@ pub struct CollisionSpec {
     /// Largest accepted |analytic − parry| distance where both say the pair is apart (m).
     /// Default 1e-6 m.
     pub distance_tolerance: f64,
+    /// parry's verdict comes from its intersection test at every sample; its distance query is
+    /// run too where the analytic distance is within this window of contact (m), and compared
+    /// with `distance_tolerance`. Default 0.01 m (distances far from contact decide nothing).
+    pub distance_window: f64,
     /// Orientation range the layer search must make collision-free (rad). Default the paper's
     /// Table-2 grid, 0°…90°.
     pub requested_phi: [f64; 2],
@@ -122,6 +127,7 @@ impl Default for CollisionSpec {
             min_parallel_measure: 0.02,
             agreement_band: 1e-6,
             distance_tolerance: 1e-6,
+            distance_window: 0.01,
             requested_phi: [0.0, 90.0f64.to_radians()],
             max_layers: 3,
         }
@@ -252,6 +258,8 @@ impl FileCollision {
         let agreement_band = non_negative("agreement_band", self.agreement_band.unwrap_or(d.agreement_band))?;
         let distance_tolerance =
             non_negative("distance_tolerance", self.distance_tolerance.unwrap_or(d.distance_tolerance))?;
+        let distance_window =
+            non_negative("distance_window", self.distance_window.unwrap_or(d.distance_window))?;
         let requested_phi = match self.requested_phi_deg {
             None => d.requested_phi,
             Some([a, b]) => {
@@ -298,6 +306,7 @@ impl FileCollision {
             min_parallel_measure,
             agreement_band,
             distance_tolerance,
+            distance_window,
             requested_phi,
             max_layers,
         })

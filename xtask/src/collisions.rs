@@ -94,8 +94,8 @@ fn print_report(r: &CollisionReport) {
         }
     }
     println!(
-        "  agreement: {} samples, {} agree, {} in the ±{:e} m band, {} failures; max |Δd| apart {:.2e} m",
-        a.samples, a.agree, a.in_band, r.spec.agreement_band, a.failures, a.max_separated_error
+        "  agreement: {} samples, {} agree, {} in the ±{:e} m band, {} failures; {} distances near contact, max |Δd| apart {:.2e} m",
+        a.samples, a.agree, a.in_band, r.spec.agreement_band, a.failures, a.distance_samples, a.max_separated_error
     );
 }
 
