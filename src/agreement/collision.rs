@@ -130,7 +130,11 @@ fn reach_table(r: &CollisionReport) -> String {
 /// claim holds and where it does not. Empty unless reports for the `4rrr` and `3rrr` paper
 /// columns are both given.
 pub fn claim_checks(reports: &[CollisionReport]) -> Vec<Check> {
-    let find = |c: &str| reports.iter().find(|r| r.paper_column.as_deref() == Some(c));
+    let find = |c: &str| {
+        reports
+            .iter()
+            .find(|r| r.paper_column.as_deref() == Some(c))
+    };
     let (Some(four), Some(three)) = (find("4rrr"), find("3rrr")) else {
         return Vec::new();
     };
@@ -138,7 +142,8 @@ pub fn claim_checks(reports: &[CollisionReport]) -> Vec<Check> {
     let mut out = Vec::new();
     let mut claim = |other: &CollisionReport, label: &str| {
         let (r4, ro) = (reach_with(four, k), reach_with(other, k));
-        let computed = four.layers.best.iter().any(|b| b.k == k) && other.layers.best.iter().any(|b| b.k == k);
+        let computed =
+            four.layers.best.iter().any(|b| b.k == k) && other.layers.best.iter().any(|b| b.k == k);
         let holds = computed
             && four.layers.kinematically_feasible
             && match (r4, ro) {

@@ -127,15 +127,20 @@ impl EngineBodies {
     ///
     /// Errors: a shape pair parry does not support (none of the shapes used here).
     pub fn distance(&self, poses: &[Pose], i: usize, j: usize) -> Result<f64, Error> {
-        query::distance(&poses[i], self.shapes[i].as_ref(), &poses[j], self.shapes[j].as_ref())
-            .map(|d| d.distance)
-            .map_err(|_| {
-                Error::Invalid(format!(
-                    "parry: no distance query between {} and {}",
-                    Body::from_index(i, self.n),
-                    Body::from_index(j, self.n)
-                ))
-            })
+        query::distance(
+            &poses[i],
+            self.shapes[i].as_ref(),
+            &poses[j],
+            self.shapes[j].as_ref(),
+        )
+        .map(|d| d.distance)
+        .map_err(|_| {
+            Error::Invalid(format!(
+                "parry: no distance query between {} and {}",
+                Body::from_index(i, self.n),
+                Body::from_index(j, self.n)
+            ))
+        })
     }
 }
 
@@ -144,14 +149,19 @@ impl EngineBodies {
     ///
     /// Errors: a shape pair parry does not support (none of the shapes used here).
     pub fn intersects(&self, poses: &[Pose], i: usize, j: usize) -> Result<bool, Error> {
-        query::intersection_test(&poses[i], self.shapes[i].as_ref(), &poses[j], self.shapes[j].as_ref())
-            .map(|d| d.intersecting)
-            .map_err(|_| {
-                Error::Invalid(format!(
-                    "parry: no intersection test between {} and {}",
-                    Body::from_index(i, self.n),
-                    Body::from_index(j, self.n)
-                ))
-            })
+        query::intersection_test(
+            &poses[i],
+            self.shapes[i].as_ref(),
+            &poses[j],
+            self.shapes[j].as_ref(),
+        )
+        .map(|d| d.intersecting)
+        .map_err(|_| {
+            Error::Invalid(format!(
+                "parry: no intersection test between {} and {}",
+                Body::from_index(i, self.n),
+                Body::from_index(j, self.n)
+            ))
+        })
     }
 }

@@ -128,7 +128,10 @@ pub fn convex_hull(points: &[V]) -> Vec<V> {
         };
         for &p in iter {
             while hull.len() >= start + 2
-                && cross(hull[hull.len() - 1] - hull[hull.len() - 2], p - hull[hull.len() - 2]) <= 0.0
+                && cross(
+                    hull[hull.len() - 1] - hull[hull.len() - 2],
+                    p - hull[hull.len() - 2],
+                ) <= 0.0
             {
                 hull.pop();
             }
@@ -188,7 +191,11 @@ impl Rounded {
     pub fn rounded_rectangle(a: V, b: V, width: f64, end_margin: f64, corner_radius: f64) -> Self {
         let ab = b - a;
         let len = ab.norm();
-        let u = if len > 0.0 { ab / len } else { V::new(1.0, 0.0) };
+        let u = if len > 0.0 {
+            ab / len
+        } else {
+            V::new(1.0, 0.0)
+        };
         let n = V::new(-u.y, u.x);
         let ext = end_margin - corner_radius;
         let hw = 0.5 * width - corner_radius;

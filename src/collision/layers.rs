@@ -30,7 +30,9 @@ fn colour(
     }
     for l in 0..k.min(used + 1) {
         layers[j] = l;
-        if valid(layers, pairs, conflicts, j) && colour(j + 1, k, layers, pairs, conflicts, used.max(l + 1)) {
+        if valid(layers, pairs, conflicts, j)
+            && colour(j + 1, k, layers, pairs, conflicts, used.max(l + 1))
+        {
             return true;
         }
     }
@@ -95,11 +97,14 @@ pub fn best_range(
         return None;
     }
     let mut best: Option<(Vec<u32>, usize, Option<(usize, usize)>)> = None;
-    let score = |r: &Option<(usize, usize)>| r.map(|(lo, hi)| (hi + 1, hi - lo + 1)).unwrap_or((0, 0));
+    let score =
+        |r: &Option<(usize, usize)>| r.map(|(lo, hi)| (hi + 1, hi - lo + 1)).unwrap_or((0, 0));
     let mut layers = vec![0u32; n_bodies];
     enumerate(0, k as u32, 0, &mut layers, &mut |l, used| {
         let same = same_layer(pairs, l);
-        let run = run_around(masks.len(), anchor, |i| kinematic_ok[i] && masks[i] & same == 0);
+        let run = run_around(masks.len(), anchor, |i| {
+            kinematic_ok[i] && masks[i] & same == 0
+        });
         let better = match &best {
             None => true,
             Some((_, _, r)) => score(&run) > score(r),

@@ -186,7 +186,12 @@ pub fn body_shapes(model: &Mechanism, spec: &CollisionSpec, data: &Data) -> Vec<
 }
 
 /// [`body_shapes`] into a reused vector.
-pub fn fill_body_shapes(model: &Mechanism, spec: &CollisionSpec, data: &Data, out: &mut Vec<Rounded>) {
+pub fn fill_body_shapes(
+    model: &Mechanism,
+    spec: &CollisionSpec,
+    data: &Data,
+    out: &mut Vec<Rounded>,
+) {
     out.clear();
     let link = |a, b, width: f64| match spec.link_shape {
         LinkShape::Capsule => Rounded::capsule(a, b, 0.5 * width),

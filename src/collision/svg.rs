@@ -17,7 +17,9 @@ use nalgebra::{Vector2, Vector3};
 use std::fmt::Write;
 
 /// Colours of layers 0, 1, … (cycled).
-pub const LAYER_COLOURS: [&str; 6] = ["#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#17becf"];
+pub const LAYER_COLOURS: [&str; 6] = [
+    "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#17becf",
+];
 
 /// Colour of the highlighted pair.
 pub const HIGHLIGHT: &str = "#d62728";
@@ -40,7 +42,10 @@ fn shape_svg(out: &mut String, s: &Rounded, colour: &str, opacity: f64) {
             mm(b.y)
         );
     } else {
-        let list: Vec<String> = pts.iter().map(|p| format!("{},{}", mm(p.x), mm(p.y))).collect();
+        let list: Vec<String> = pts
+            .iter()
+            .map(|p| format!("{},{}", mm(p.x), mm(p.y)))
+            .collect();
         let _ = writeln!(
             out,
             r#"<polygon points="{}" fill="{colour}" fill-opacity="{opacity}" stroke="{colour}" stroke-opacity="{opacity}" stroke-width="{w}" stroke-linejoin="round"/>"#,
@@ -151,7 +156,12 @@ pub fn draw(
         } else {
             LAYER_COLOURS[b.layer(spec) as usize % LAYER_COLOURS.len()]
         };
-        shape_svg(&mut out, &bodies[k], colour, if hl(b) { 0.85 } else { 0.55 });
+        shape_svg(
+            &mut out,
+            &bodies[k],
+            colour,
+            if hl(b) { 0.85 } else { 0.55 },
+        );
     }
     for st in &data.legs {
         let s = 0.008;
@@ -192,7 +202,9 @@ fn layers_used(spec: &CollisionSpec, n: usize) -> Vec<u32> {
 }
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// One drawing per limiting pair of `report`, at its first colliding pose: `(file stem, SVG)`,
@@ -207,7 +219,12 @@ pub fn limiting_drawings(report: &CollisionReport) -> Result<Vec<(String, String
         .iter()
         .map(|l| {
             let side = if l.side > 0 { "pos" } else { "neg" };
-            let stem = format!("{}_{side}_{}-{}", report.scenario, l.pair.a.name(), l.pair.b.name());
+            let stem = format!(
+                "{}_{side}_{}-{}",
+                report.scenario,
+                l.pair.a.name(),
+                l.pair.b.name()
+            );
             let title = format!(
                 "{}: {} at x = {:.3} m, y = {:.3} m, φ = {:.0}°",
                 report.scenario,
@@ -216,7 +233,15 @@ pub fn limiting_drawings(report: &CollisionReport) -> Result<Vec<(String, String
                 l.pose.y,
                 l.pose.z.to_degrees()
             );
-            draw(&report.mechanism, &report.spec, &l.pose, Some(l.pair), square, &title).map(|s| (stem, s))
+            draw(
+                &report.mechanism,
+                &report.spec,
+                &l.pose,
+                Some(l.pair),
+                square,
+                &title,
+            )
+            .map(|s| (stem, s))
         })
         .collect()
 }

@@ -36,7 +36,11 @@ pub struct PhiInterval {
 impl PhiInterval {
     /// `[lo°, hi°]` for a person.
     pub fn degrees(&self) -> String {
-        format!("[{:.0}°, {:.0}°]", self.lo.to_degrees(), self.hi.to_degrees())
+        format!(
+            "[{:.0}°, {:.0}°]",
+            self.lo.to_degrees(),
+            self.hi.to_degrees()
+        )
     }
 
     /// Width `hi − lo` (rad).
@@ -288,7 +292,10 @@ pub fn positions(scenario: &Scenario) -> Result<(Vec<Vector2<f64>>, usize), Erro
         for i in 0..g {
             let u = i as f64 / (g - 1) as f64;
             let v = j as f64 / (g - 1) as f64;
-            out.push(Vector2::new(lo.x + u * (hi.x - lo.x), lo.y + v * (hi.y - lo.y)));
+            out.push(Vector2::new(
+                lo.x + u * (hi.x - lo.x),
+                lo.y + v * (hi.y - lo.y),
+            ));
         }
     }
     let n_grid = out.len();
@@ -460,7 +467,8 @@ pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
     let spec = &scenario.collision;
     let n = model.n_legs();
     let pairs = shapes::pairs(n)?;
-    let pair_index: Vec<(usize, usize)> = pairs.iter().map(|p| (p.a.index(n), p.b.index(n))).collect();
+    let pair_index: Vec<(usize, usize)> =
+        pairs.iter().map(|p| (p.a.index(n), p.b.index(n))).collect();
     let same_layer = shapes::same_layer_mask(&pairs, n, &|k| Body::from_index(k, n).layer(spec));
     let ctx = Ctx {
         model,
@@ -477,7 +485,10 @@ pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
         .map(|&phi| run_phi(&ctx, &positions, phi))
         .collect::<Result<_, _>>()?;
 
-    let kin_ok: Vec<bool> = rows.iter().map(|r| r.unreachable == 0 && r.singular == 0).collect();
+    let kin_ok: Vec<bool> = rows
+        .iter()
+        .map(|r| r.unreachable == 0 && r.singular == 0)
+        .collect();
     let feasible_at = |i: usize| kin_ok[i] && rows[i].colliding == 0 && rows[i].poses > 0;
     let feasible = runs(&phis, feasible_at);
     let collision_free = runs(&phis, |i| rows[i].colliding == 0);
@@ -539,7 +550,10 @@ pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
     let down: Vec<usize> = (0..=i_lo).rev().collect();
     let up: Vec<usize> = (i_lo..phis.len()).collect();
     for (side, order) in [(-1i8, down), (1i8, up)] {
-        if let Some(&i) = order.iter().find(|&&i| rows[i].overlap_mask & same_layer != 0) {
+        if let Some(&i) = order
+            .iter()
+            .find(|&&i| rows[i].overlap_mask & same_layer != 0)
+        {
             for &(k, p) in &rows[i].first_overlap {
                 if same_layer & (1u128 << k) != 0 {
                     limiting.push(PairLimit {
@@ -553,12 +567,22 @@ pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
     }
 
     let n_bodies = 2 * n + 1;
-    let conflicts_mask = rows[i_lo..=i_hi].iter().fold(0u128, |m, r| m | r.overlap_mask);
+    let conflicts_mask = rows[i_lo..=i_hi]
+        .iter()
+        .fold(0u128, |m, r| m | r.overlap_mask);
     let (k_min, assign) = layers::fewest_layers(n_bodies, &pair_index, conflicts_mask);
     let masks: Vec<u128> = rows.iter().map(|r| r.overlap_mask).collect();
     let best = (1..=spec.max_layers)
         .map(|k| {
-            match layers::best_range(n_bodies, &pair_index, &masks, &kin_ok, i_lo, k, MAX_ASSIGNMENTS) {
+            match layers::best_range(
+                n_bodies,
+                &pair_index,
+                &masks,
+                &kin_ok,
+                i_lo,
+                k,
+                MAX_ASSIGNMENTS,
+            ) {
                 None => BestRange {
                     k,
                     assignment: None,

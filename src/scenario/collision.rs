@@ -65,9 +65,10 @@ pub struct CollisionSpec {
     /// The platform is the convex hull of its attachment points grown by this margin (m), i.e.
     /// the hull's Minkowski sum with a disc. Default 0.02 m (room around the joint pins).
     pub platform_margin: f64,
-    /// Layer (height level) of each leg's proximal link; empty means every one on layer 0.
+    /// Layer (height level) of each leg's proximal link (a missing entry is layer 0). Default:
+    /// every body on layer 0.
     pub proximal_layers: Vec<u32>,
-    /// Layer of each leg's distal link; empty means every one on layer 0.
+    /// Layer of each leg's distal link (a missing entry is layer 0).
     pub distal_layers: Vec<u32>,
     /// Layer of the platform. Default 0 (every body on one level: the machine as drawn).
     pub platform_layer: u32,
@@ -159,7 +160,10 @@ fn positive(field: &str, v: f64) -> Result<f64, (String, String)> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err((field.into(), format!("must be a positive finite number, got {v}")))
+        Err((
+            field.into(),
+            format!("must be a positive finite number, got {v}"),
+        ))
     }
 }
 
@@ -167,7 +171,10 @@ fn non_negative(field: &str, v: f64) -> Result<f64, (String, String)> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
-        Err((field.into(), format!("must be a finite number ≥ 0, got {v}")))
+        Err((
+            field.into(),
+            format!("must be a finite number ≥ 0, got {v}"),
+        ))
     }
 }
 
@@ -176,20 +183,30 @@ impl FileCollision {
     pub(crate) fn resolve(&self, mechanism: &Mechanism) -> Result<CollisionSpec, (String, String)> {
         let d = CollisionSpec::default();
         let n = mechanism.n_legs();
-        let proximal_width = positive("proximal_width", self.proximal_width.unwrap_or(d.proximal_width))?;
+        let proximal_width = positive(
+            "proximal_width",
+            self.proximal_width.unwrap_or(d.proximal_width),
+        )?;
         let distal_width = positive("distal_width", self.distal_width.unwrap_or(d.distal_width))?;
         let half_min = 0.5 * proximal_width.min(distal_width);
         let link_shape = match self.link_shape.as_deref().unwrap_or("capsule") {
             "capsule" => {
-                for (f, v) in [("corner_radius", self.corner_radius), ("end_margin", self.end_margin)] {
+                for (f, v) in [
+                    ("corner_radius", self.corner_radius),
+                    ("end_margin", self.end_margin),
+                ] {
                     if v.is_some() {
-                        return Err((f.into(), "applies to link_shape = \"rounded_rectangle\" only".into()));
+                        return Err((
+                            f.into(),
+                            "applies to link_shape = \"rounded_rectangle\" only".into(),
+                        ));
                     }
                 }
                 LinkShape::Capsule
             }
             "rounded_rectangle" => {
-                let corner_radius = non_negative("corner_radius", self.corner_radius.unwrap_or(0.005))?;
+                let corner_radius =
+                    non_negative("corner_radius", self.corner_radius.unwrap_or(0.005))?;
                 if corner_radius >= half_min {
                     return Err((
                         "corner_radius".into(),
@@ -200,7 +217,9 @@ impl FileCollision {
                 if end_margin < corner_radius {
                     return Err((
                         "end_margin".into(),
-                        format!("must be at least corner_radius ({corner_radius} m), got {end_margin}"),
+                        format!(
+                            "must be at least corner_radius ({corner_radius} m), got {end_margin}"
+                        ),
                     ));
                 }
                 LinkShape::RoundedRectangle {
@@ -215,12 +234,18 @@ impl FileCollision {
                 ))
             }
         };
-        let platform_margin = non_negative("platform_margin", self.platform_margin.unwrap_or(d.platform_margin))?;
+        let platform_margin = non_negative(
+            "platform_margin",
+            self.platform_margin.unwrap_or(d.platform_margin),
+        )?;
         let layers = |field: &str, v: &Option<Vec<u32>>| -> Result<Vec<u32>, (String, String)> {
             match v {
-                None => Ok(Vec::new()),
+                None => Ok(vec![0; n]),
                 Some(l) if l.len() == n => Ok(l.clone()),
-                Some(l) => Err((field.into(), format!("{} layers for {n} legs: give one per leg", l.len()))),
+                Some(l) => Err((
+                    field.into(),
+                    format!("{} layers for {n} legs: give one per leg", l.len()),
+                )),
             }
         };
         let proximal_layers = layers("proximal_layers", &self.proximal_layers)?;
@@ -235,31 +260,55 @@ impl FileCollision {
         let phi_min = deg("phi_min_deg", self.phi_min_deg, d.phi_min)?;
         let phi_max = deg("phi_max_deg", self.phi_max_deg, d.phi_max)?;
         if phi_max <= phi_min {
-            return Err(("phi_max_deg".into(), "must be larger than phi_min_deg".into()));
+            return Err((
+                "phi_max_deg".into(),
+                "must be larger than phi_min_deg".into(),
+            ));
         }
         let phi_step = deg("phi_step_deg", self.phi_step_deg, d.phi_step)?;
         if phi_step <= 0.0 {
             return Err(("phi_step_deg".into(), "must be positive".into()));
         }
         if (phi_max - phi_min) / phi_step > 1e6 {
-            return Err(("phi_step_deg".into(), "gives more than a million orientations".into()));
+            return Err((
+                "phi_step_deg".into(),
+                "gives more than a million orientations".into(),
+            ));
         }
         let grid = self.grid.unwrap_or(d.grid);
         if !(2..=1000).contains(&grid) {
-            return Err(("grid".into(), format!("must be between 2 and 1000 positions per side, got {grid}")));
+            return Err((
+                "grid".into(),
+                format!("must be between 2 and 1000 positions per side, got {grid}"),
+            ));
         }
         let path_points = self.path_points.unwrap_or(d.path_points);
         if path_points > 1_000_000 {
-            return Err(("path_points".into(), format!("must be at most 1000000, got {path_points}")));
+            return Err((
+                "path_points".into(),
+                format!("must be at most 1000000, got {path_points}"),
+            ));
         }
-        let min_leg_measure = non_negative("min_leg_measure", self.min_leg_measure.unwrap_or(d.min_leg_measure))?;
-        let min_parallel_measure =
-            non_negative("min_parallel_measure", self.min_parallel_measure.unwrap_or(d.min_parallel_measure))?;
-        let agreement_band = non_negative("agreement_band", self.agreement_band.unwrap_or(d.agreement_band))?;
-        let distance_tolerance =
-            non_negative("distance_tolerance", self.distance_tolerance.unwrap_or(d.distance_tolerance))?;
-        let distance_window =
-            non_negative("distance_window", self.distance_window.unwrap_or(d.distance_window))?;
+        let min_leg_measure = non_negative(
+            "min_leg_measure",
+            self.min_leg_measure.unwrap_or(d.min_leg_measure),
+        )?;
+        let min_parallel_measure = non_negative(
+            "min_parallel_measure",
+            self.min_parallel_measure.unwrap_or(d.min_parallel_measure),
+        )?;
+        let agreement_band = non_negative(
+            "agreement_band",
+            self.agreement_band.unwrap_or(d.agreement_band),
+        )?;
+        let distance_tolerance = non_negative(
+            "distance_tolerance",
+            self.distance_tolerance.unwrap_or(d.distance_tolerance),
+        )?;
+        let distance_window = non_negative(
+            "distance_window",
+            self.distance_window.unwrap_or(d.distance_window),
+        )?;
         let requested_phi = match self.requested_phi_deg {
             None => d.requested_phi,
             Some([a, b]) => {
@@ -287,7 +336,10 @@ impl FileCollision {
         }
         let max_layers = self.max_layers.unwrap_or(d.max_layers);
         if !(1..=8).contains(&max_layers) {
-            return Err(("max_layers".into(), format!("must be between 1 and 8, got {max_layers}")));
+            return Err((
+                "max_layers".into(),
+                format!("must be between 1 and 8, got {max_layers}"),
+            ));
         }
         Ok(CollisionSpec {
             proximal_width,

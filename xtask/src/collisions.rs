@@ -43,9 +43,16 @@ fn print_report(r: &CollisionReport) {
             r.requested.lo.to_degrees(),
             b.degrees(),
             r.requested.degrees(),
-            if r.band.is_some() { "covered" } else { "NOT covered" }
+            if r.band.is_some() {
+                "covered"
+            } else {
+                "NOT covered"
+            }
         ),
-        None => println!("  band around {:.0}°:  none (infeasible there)", r.requested.lo.to_degrees()),
+        None => println!(
+            "  band around {:.0}°:  none (infeasible there)",
+            r.requested.lo.to_degrees()
+        ),
     }
     for (name, l) in ["below", "above"].iter().zip(&r.limits) {
         match l.phi {
@@ -55,7 +62,11 @@ fn print_report(r: &CollisionReport) {
                 phi.to_degrees(),
                 l.unreachable,
                 l.singular,
-                l.pairs.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(", ")
+                l.pairs
+                    .iter()
+                    .map(|p| p.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         }
     }
@@ -90,7 +101,10 @@ fn print_report(r: &CollisionReport) {
                 asg.describe()
             ),
             (Some(_), None) => println!("  best with ≤{} layers: none", b.k),
-            (None, _) => println!("  best with ≤{} layers: too many assignments to enumerate", b.k),
+            (None, _) => println!(
+                "  best with ≤{} layers: too many assignments to enumerate",
+                b.k
+            ),
         }
     }
     println!(
@@ -111,7 +125,11 @@ fn print_checks(checks: &[Check]) -> bool {
             c.name,
             c.value,
             c.tolerance,
-            if c.unit.is_empty() { String::new() } else { format!(" {}", c.unit) },
+            if c.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", c.unit)
+            },
             c.detail
         );
     }
@@ -130,7 +148,10 @@ pub fn run(a: Args) -> Result<Outcome> {
         let r = collision::validate_scenario(s)?;
         let secs = t0.elapsed().as_secs_f64();
         print_report(&r);
-        println!("  ({secs:.2} s on {} threads)", rayon::current_num_threads());
+        println!(
+            "  ({secs:.2} s on {} threads)",
+            rayon::current_num_threads()
+        );
         let csv = a.out.join(format!("{}.csv", r.scenario));
         tables::write_atomic(&csv, &collision::table::csv(&r)?)?;
         let mut written = vec![csv];
@@ -141,7 +162,11 @@ pub fn run(a: Args) -> Result<Outcome> {
         }
         println!(
             "  wrote {}",
-            written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+            written
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         ok &= print_checks(&agreement::collision::checks(&r));
         reports.push(r);

@@ -1,0 +1,508 @@
+//! Link collisions: hand-solved distances, poses built to collide and to clear, analytic vs
+//! parry on random poses, and a layer assignment that removes a known collision.
+
+use nalgebra::{Vector2, Vector3};
+use pkm_harness::collision::engine::EngineBodies;
+use pkm_harness::collision::geometry::{
+    convex_hull, point_segment_distance, segment_polygon_distance, segment_segment_distance,
+    segments_intersect, Rounded,
+};
+use pkm_harness::collision::shapes::{self, Body, Pair};
+use pkm_harness::collision::{self, layers};
+use pkm_harness::data::Data;
+use pkm_harness::kinematics;
+use pkm_harness::scenario::collision::{CollisionSpec, LinkShape};
+use pkm_harness::scenario::Scenario;
+use proptest::prelude::*;
+use std::path::Path;
+
+fn v(x: f64, y: f64) -> Vector2<f64> {
+    Vector2::new(x, y)
+}
+
+const EPS: f64 = 1e-12;
+
+#[test]
+fn segment_distances_hand_solved() {
+    // Parallel, facing: 1 apart.
+    assert!(
+        (segment_segment_distance(v(0., 0.), v(1., 0.), v(0., 1.), v(1., 1.)) - 1.0).abs() < EPS
+    );
+    // Parallel, offset past the end: corner (1,0) to corner (2,1), √2.
+    let d = segment_segment_distance(v(0., 0.), v(1., 0.), v(2., 1.), v(3., 1.));
+    assert!((d - 2f64.sqrt()).abs() < EPS);
+    // Crossing diagonals of the unit square.
+    assert!(segments_intersect(
+        v(0., 0.),
+        v(1., 1.),
+        v(0., 1.),
+        v(1., 0.)
+    ));
+    assert_eq!(
+        segment_segment_distance(v(0., 0.), v(1., 1.), v(0., 1.), v(1., 0.)),
+        0.0
+    );
+    // Touching: a T whose stem ends on the bar; and two segments sharing an endpoint.
+    assert!(segments_intersect(
+        v(0., 0.),
+        v(2., 0.),
+        v(1., 0.),
+        v(1., 1.)
+    ));
+    assert_eq!(
+        segment_segment_distance(v(0., 0.), v(2., 0.), v(1., 0.), v(1., 1.)),
+        0.0
+    );
+    assert_eq!(
+        segment_segment_distance(v(0., 0.), v(1., 0.), v(1., 0.), v(1., 5.)),
+        0.0
+    );
+    // End to end on one line: gap 2; overlapping on one line: 0.
+    assert!(
+        (segment_segment_distance(v(0., 0.), v(1., 0.), v(3., 0.), v(4., 0.)) - 2.0).abs() < EPS
+    );
+    assert!(!segments_intersect(
+        v(0., 0.),
+        v(1., 0.),
+        v(3., 0.),
+        v(4., 0.)
+    ));
+    assert_eq!(
+        segment_segment_distance(v(0., 0.), v(2., 0.), v(1., 0.), v(3., 0.)),
+        0.0
+    );
+    // A T that stops short by 0.25.
+    let d = segment_segment_distance(v(0., 0.), v(2., 0.), v(1., 0.25), v(1., 1.));
+    assert!((d - 0.25).abs() < EPS);
+    // Point–segment: above the interior, beyond the end, degenerate segment.
+    assert!((point_segment_distance(v(0.5, 2.), v(0., 0.), v(1., 0.)) - 2.0).abs() < EPS);
+    assert!((point_segment_distance(v(2., 1.), v(0., 0.), v(1., 0.)) - 2f64.sqrt()).abs() < EPS);
+    assert!((point_segment_distance(v(3., 4.), v(0., 0.), v(0., 0.)) - 5.0).abs() < EPS);
+}
+
+#[test]
+fn capsule_against_polygon_edge_and_vertex() {
+    let square = convex_hull(&[v(1., 1.), v(-1., -1.), v(1., -1.), v(-1., 1.), v(0., 0.)]);
+    assert_eq!(square.len(), 4, "interior point dropped: {square:?}");
+    let plate = Rounded::polygon(&square, 0.0);
+    // Edge: a vertical capsule at x = 3, radius 0.5, faces the edge x = 1: 2 − 0.5.
+    let c = Rounded::capsule(v(3., -0.5), v(3., 0.5), 0.5);
+    assert!((c.distance(&plate) - 1.5).abs() < EPS);
+    // Vertex: a capsule along the diagonal from (2,2), radius 0.1: √2 − 0.1 from corner (1,1).
+    let c = Rounded::capsule(v(2., 2.), v(3., 3.), 0.1);
+    assert!((c.distance(&plate) - (2f64.sqrt() - 0.1)).abs() < EPS);
+    // Grown plate (margin 0.25) against the same capsule: √2 − 0.35.
+    let grown = Rounded::polygon(&square, 0.25);
+    assert!((c.distance(&grown) - (2f64.sqrt() - 0.35)).abs() < EPS);
+    // A capsule entirely inside the plate collides; one crossing an edge too.
+    assert!(Rounded::capsule(v(-0.5, 0.), v(0.5, 0.), 0.1).collides(&plate));
+    assert_eq!(
+        segment_polygon_distance(v(0.5, 0.), v(3., 0.), &square),
+        0.0
+    );
+    // Touching exactly (distance 0) counts as a collision.
+    let t = Rounded::capsule(v(2., -1.), v(2., 1.), 1.0);
+    assert_eq!(t.distance(&plate), 0.0);
+    assert!(t.collides(&plate));
+    // Rounded rectangle along (0,0)–(1,0), width 0.2, 0.1 past the joints, corners 0.05: spans
+    // x ∈ [−0.1, 1.1], y ∈ [−0.1, 0.1]; a plate from x = 1.5 is 0.4 away, one above at y = 0.3
+    // is 0.2 away.
+    let r = Rounded::rounded_rectangle(v(0., 0.), v(1., 0.), 0.2, 0.1, 0.05);
+    let right = Rounded::polygon(&[v(1.5, -1.), v(2.5, -1.), v(2.5, 1.), v(1.5, 1.)], 0.0);
+    assert!((r.distance(&right) - 0.4).abs() < EPS);
+    let above = Rounded::polygon(&[v(0.2, 0.3), v(0.8, 0.3), v(0.8, 1.), v(0.2, 1.)], 0.0);
+    assert!((r.distance(&above) - 0.2).abs() < EPS);
+    // Its rounded corner: the corner disc centre is (1.05, 0.05), radius 0.05; a point plate at
+    // (1.05 + 0.3, 0.05 + 0.4) is 0.5 − 0.05 away.
+    let dot = Rounded::polygon(&[v(1.35, 0.45)], 0.0);
+    assert!((r.distance(&dot) - 0.45).abs() < EPS);
+}
+
+/// Two crossed legs and a third far below. Legs 0 and 1 pull their platform joints across each
+/// other along the x axis: A0 = (−0.4, 0) → B0 = (0.2, 0), A1 = (0.4, 0) → B1 = (−0.2, 0), with
+/// |AB| = 0.6 and l1 = l2 = 0.4, so each elbow sits h = √(0.4² − 0.3²) = √0.07 off the axis at
+/// x = ∓0.1. With `branch1 = -1` both elbows are above the axis: the distal links are mirror
+/// images about x = 0 and cross at (0, 2h/3). With `branch1 = 1` leg 1's elbow is below: the legs
+/// are point-symmetric about the origin and the distal links are 2·dist(origin, M0B0) = h apart.
+/// Leg 3 only completes the machine (it crosses the others' region): [`LEG3_APART`] builds it on
+/// its own level.
+fn crossed_toml(branch1: i32, extra: &str) -> String {
+    format!(
+        r#"
+name = "crossed"
+[links.proximal]
+length = 0.4
+mass = 1.0
+com = 0.2
+inertia = 0.01
+inertia_about = "com"
+[links.distal]
+length = 0.4
+mass = 1.0
+com = 0.2
+inertia = 0.01
+inertia_about = "com"
+[platform]
+mass = 0.1
+inertia = 0.001
+com = [0.0, 0.0]
+attachments = [[0.2, 0.0], [-0.2, 0.0], [0.0, -0.1]]
+[[legs]]
+base = [-0.4, 0.0]
+branch = 1
+actuated = true
+[[legs]]
+base = [0.4, 0.0]
+branch = {branch1}
+actuated = true
+[[legs]]
+base = [0.0, -0.75]
+branch = 1
+actuated = true
+[trajectory]
+kind = "raster"
+centre = [0.0, 0.0]
+side = 0.002
+step = 0.001
+horizontal_duration = 0.01
+vertical_duration = 0.01
+phi_deg = 0.0
+profile = "quintic"
+dt = 0.001
+[energy]
+accounting = "net"
+[collision]
+phi_min_deg = -1.0
+phi_max_deg = 1.0
+grid = 2
+path_points = 0
+requested_phi_deg = [0.0, 1.0]
+min_leg_measure = 0.0
+min_parallel_measure = 0.0
+{extra}
+"#
+    )
+}
+
+fn crossed(branch1: i32, extra: &str) -> Scenario {
+    Scenario::from_toml(&crossed_toml(branch1, extra), Path::new("crossed.toml"))
+        .expect("valid scenario")
+}
+
+/// Leg 3 on a level of its own.
+const LEG3_APART: &str = "proximal_layers = [0, 0, 2]\ndistal_layers = [0, 0, 2]";
+
+const D01: Pair = Pair {
+    a: Body::Distal(0),
+    b: Body::Distal(1),
+};
+
+/// Analytic and parry distances of `pair` at `pose`.
+fn both(s: &Scenario, pose: Vector3<f64>, pair: Pair) -> (f64, f64, bool) {
+    let m = &s.mechanism;
+    let n = m.n_legs();
+    let mut data = Data::new(m);
+    kinematics::position(m, &mut data, &pose).expect("reachable");
+    let sh = shapes::body_shapes(m, &s.collision, &data);
+    let eng = EngineBodies::new(m, &s.collision);
+    let mut poses = Vec::new();
+    eng.fill_poses(&data, &pose, &mut poses);
+    let (a, b) = (pair.a.index(n), pair.b.index(n));
+    (
+        sh[a].distance(&sh[b]),
+        eng.distance(&poses, a, b).unwrap(),
+        eng.intersects(&poses, a, b).unwrap(),
+    )
+}
+
+#[test]
+fn pose_built_to_collide() {
+    let s = crossed(-1, "");
+    let h = 0.07f64.sqrt();
+    let mut data = Data::new(&s.mechanism);
+    kinematics::position(&s.mechanism, &mut data, &Vector3::zeros()).unwrap();
+    assert!((data.legs[0].elbow - v(-0.1, h)).norm() < 1e-12);
+    assert!((data.legs[1].elbow - v(0.1, h)).norm() < 1e-12);
+    // The distal segments cross: analytic distance is −(r + r) = −0.03 exactly; parry intersects.
+    let (da, dp, hit) = both(&s, Vector3::zeros(), D01);
+    assert!((da + 0.03).abs() < 1e-12, "{da}");
+    assert_eq!(dp, 0.0);
+    assert!(hit);
+    let r = collision::validate_scenario(&s).unwrap();
+    assert!(
+        r.rows.iter().all(|row| row.colliding == row.poses),
+        "every pose collides"
+    );
+    assert!(r.feasible.is_empty());
+    let k = r.pairs.iter().position(|p| *p == D01).unwrap();
+    assert!(r.rows.iter().all(|row| row.overlap_mask & (1 << k) != 0));
+    assert!(r.limiting.iter().any(|l| l.pair == D01));
+    assert_eq!(r.agreement.failures, 0);
+}
+
+#[test]
+fn pose_built_to_clear() {
+    let s = crossed(1, LEG3_APART);
+    let h = 0.07f64.sqrt();
+    // Point-symmetric legs: the distal links are h apart, the capsules h − 0.03.
+    let (da, dp, hit) = both(&s, Vector3::zeros(), D01);
+    assert!((da - (h - 0.03)).abs() < 1e-12, "{da}");
+    assert!((dp - (h - 0.03)).abs() < 1e-9, "{dp}");
+    assert!(!hit);
+    // Nothing else of legs 1 and 2 meets either (the proximal links are 0.4 long from
+    // A = (∓0.4, 0) to M = (∓0.1, ±h), far from the other leg and the platform).
+    let r = collision::validate_scenario(&s).unwrap();
+    let home = r.rows.iter().find(|row| row.phi.abs() < 1e-12).unwrap();
+    assert_eq!(home.colliding, 0);
+    assert!(home.min_clearance.unwrap().0 > 0.0);
+}
+
+#[test]
+fn layer_assignment_removes_a_known_collision() {
+    // One level for legs 1 and 2: their crossed distal links collide everywhere, and nothing else.
+    let r1 = collision::validate_scenario(&crossed(-1, LEG3_APART)).unwrap();
+    assert!(r1.feasible.is_empty());
+    assert_eq!(r1.limits[1].pairs, vec![D01]);
+    assert!(r1.limiting.iter().all(|l| l.pair == D01));
+    let k = r1.pairs.iter().position(|p| *p == D01).unwrap();
+    // Distal link 2 on a level of its own clears every pose; the pair still overlaps in the
+    // plane, it just no longer counts.
+    let apart = "proximal_layers = [0, 0, 2]\ndistal_layers = [0, 1, 2]";
+    let r2 = collision::validate_scenario(&crossed(-1, apart)).unwrap();
+    assert!(r2.rows.iter().all(|row| row.colliding == 0));
+    assert_eq!(r2.feasible.len(), 1);
+    assert!(r2.rows.iter().all(|row| row.overlap_mask & (1 << k) != 0));
+    // The search's own fix (over every planar overlap, leg 3's included) separates the pair and,
+    // built that way, clears every pose too.
+    let fix = &r1.layers.fewest;
+    assert!(fix.layers >= 2);
+    assert_ne!(fix.distal[0], fix.distal[1]);
+    let layers = format!(
+        "proximal_layers = {:?}\ndistal_layers = {:?}\nplatform_layer = {}",
+        fix.proximal, fix.distal, fix.platform
+    );
+    let r3 = collision::validate_scenario(&crossed(-1, &layers)).unwrap();
+    assert!(r3.rows.iter().all(|row| row.colliding == 0));
+    // With one level no band exists; with the fix's count, the whole sweep.
+    assert!(r1.layers.best[0].band.is_none());
+    let best = &r1.layers.best[fix.layers - 1];
+    assert_eq!(best.band.map(|b| b.degrees()), Some("[-1°, 1°]".into()));
+}
+
+#[test]
+fn layer_search_on_hand_made_graphs() {
+    // A triangle of conflicts among bodies 0, 1, 2 needs three layers; a 4-cycle needs two.
+    let pairs = [(0, 1), (1, 2), (0, 2), (2, 3), (0, 3)];
+    let tri = 0b00111;
+    let (k, l) = layers::fewest_layers(4, &pairs, tri);
+    assert_eq!(k, 3);
+    assert!(l[0] != l[1] && l[1] != l[2] && l[0] != l[2]);
+    let cycle = 0b11011; // 0-1, 1-2, 2-3, 3-0
+    let (k, l) = layers::fewest_layers(4, &pairs, cycle);
+    assert_eq!(k, 2);
+    assert_eq!(l, vec![0, 1, 0, 1]);
+    assert_eq!(layers::fewest_layers(4, &pairs, 0).0, 1);
+    // Stirling sums: 7 bodies in ≤ 2 layers = 1 + 63 assignments.
+    assert_eq!(layers::count_assignments(7, 2), 64.0);
+}
+
+#[test]
+fn collision_groups_encode_layers_and_joints() {
+    let spec = CollisionSpec {
+        distal_layers: vec![0, 1, 0],
+        ..CollisionSpec::default()
+    };
+    let n = 3;
+    let g: Vec<(u32, u32)> = (0..7)
+        .map(|k| shapes::collision_groups(&spec, n, k).unwrap())
+        .collect();
+    let interact = |a: Body, b: Body| {
+        let (ma, fa) = g[a.index(n)];
+        let (mb, fb) = g[b.index(n)];
+        ma & fb != 0 && mb & fa != 0
+    };
+    assert!(
+        !interact(Body::Proximal(0), Body::Distal(0)),
+        "share the elbow"
+    );
+    assert!(!interact(Body::Distal(2), Body::Platform), "share B3");
+    assert!(
+        !interact(Body::Distal(0), Body::Distal(1)),
+        "different layers"
+    );
+    assert!(interact(Body::Distal(0), Body::Distal(2)));
+    assert!(interact(Body::Proximal(1), Body::Platform));
+    // Symmetric, and exactly the counted same-layer pairs.
+    let pairs = shapes::pairs(n).unwrap();
+    let counted = (0..7)
+        .flat_map(|a| (0..7).map(move |b| (a, b)))
+        .filter(|&(a, b)| a < b && interact(Body::from_index(a, n), Body::from_index(b, n)))
+        .count();
+    let same = pairs
+        .iter()
+        .filter(|p| p.a.layer(&spec) == p.b.layer(&spec))
+        .count();
+    assert_eq!(counted, same);
+}
+
+fn bundled(name: &str) -> Scenario {
+    Scenario::from_file(format!("scenarios/{name}.toml")).unwrap()
+}
+
+fn check_agreement(
+    s: &Scenario,
+    spec: &CollisionSpec,
+    pose: Vector3<f64>,
+) -> Result<(), TestCaseError> {
+    let m = &s.mechanism;
+    let mut data = Data::new(m);
+    kinematics::position(m, &mut data, &pose).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let sh = shapes::body_shapes(m, spec, &data);
+    let eng = EngineBodies::new(m, spec);
+    let mut poses = Vec::new();
+    eng.fill_poses(&data, &pose, &mut poses);
+    for p in shapes::pairs(m.n_legs()).unwrap() {
+        let (a, b) = (p.a.index(m.n_legs()), p.b.index(m.n_legs()));
+        let da = sh[a].distance(&sh[b]);
+        let dp = eng.distance(&poses, a, b).unwrap();
+        let hit = eng.intersects(&poses, a, b).unwrap();
+        if da.abs() > 1e-9 {
+            prop_assert_eq!(da <= 0.0, hit, "{} at {:?}: analytic {}", p, pose, da);
+            prop_assert_eq!(
+                da <= 0.0,
+                dp == 0.0,
+                "{} at {:?}: analytic {}, parry {}",
+                p,
+                pose,
+                da,
+                dp
+            );
+        }
+        if da > 0.0 {
+            prop_assert!(
+                (da - dp).abs() < 1e-6,
+                "{} at {:?}: analytic {}, parry {}",
+                p,
+                pose,
+                da,
+                dp
+            );
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn analytic_agrees_with_parry_on_random_poses(
+        which in 0usize..3,
+        x in -0.1f64..0.1,
+        y in -0.1f64..0.1,
+        phi in -std::f64::consts::PI..std::f64::consts::PI,
+        wide in 0.01f64..0.12,
+        rect in any::<bool>(),
+    ) {
+        let s = bundled(["3rrr", "4rrr", "prrr_2rrr"][which]);
+        let spec = CollisionSpec {
+            proximal_width: wide,
+            distal_width: 0.8 * wide,
+            link_shape: if rect {
+                LinkShape::RoundedRectangle { corner_radius: 0.2 * wide, end_margin: 0.5 * wide }
+            } else {
+                LinkShape::Capsule
+            },
+            platform_margin: 0.5 * wide,
+            ..s.collision.clone()
+        };
+        check_agreement(&s, &spec, Vector3::new(x, y, phi))?;
+    }
+}
+
+#[test]
+fn documented_block_matches_the_defaults() {
+    // Uncommenting each bundled scenario's `[collision]` block must change nothing.
+    for name in ["3rrr", "4rrr", "prrr_2rrr"] {
+        let path = format!("scenarios/{name}.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let start = text.find("# [collision]").expect("commented block");
+        let mut out = text[..start].to_string();
+        for line in text[start..].lines() {
+            let l = line.trim_start_matches("# ");
+            let is_field = l == "[collision]"
+                || l.split_once(" = ")
+                    .is_some_and(|(k, _)| k.chars().all(|c| c.is_ascii_lowercase() || c == '_'));
+            out.push_str(if is_field { l } else { line });
+            out.push('\n');
+        }
+        let plain = Scenario::from_file(&path).unwrap();
+        let spelled = Scenario::from_toml(&out, Path::new(&path)).unwrap();
+        assert_eq!(plain.collision, spelled.collision, "{name}");
+        assert_eq!(
+            plain.collision.proximal_layers,
+            vec![0; plain.mechanism.n_legs()]
+        );
+    }
+}
+
+#[test]
+fn bad_collision_fields_are_named() {
+    let bad = [
+        ("link_shape = \"oval\"", "collision.link_shape"),
+        ("distal_layers = [0, 1]", "collision.distal_layers"),
+        ("proximal_width = -0.01", "collision.proximal_width"),
+        ("phi_step_deg = 0.0", "collision.phi_step_deg"),
+        ("max_layers = 0", "collision.max_layers"),
+        ("platform_margin = nan", "collision.platform_margin"),
+        (
+            "link_shape = \"rounded_rectangle\"\ncorner_radius = 0.02",
+            "collision.corner_radius",
+        ),
+        ("corner_radius = 0.001", "collision.corner_radius"),
+    ];
+    for (extra, field) in bad {
+        let e = Scenario::from_toml(&crossed_toml(1, extra), Path::new("bad.toml")).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains(field), "{extra}: {msg}");
+        assert!(msg.starts_with("bad.toml"), "{msg}");
+    }
+}
+
+#[test]
+fn requested_range_must_lie_in_the_sweep() {
+    let text = crossed_toml(1, "").replace(
+        "requested_phi_deg = [0.0, 1.0]",
+        "requested_phi_deg = [0.0, 5.0]",
+    );
+    let e = Scenario::from_toml(&text, Path::new("bad.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("collision.requested_phi_deg") && e.contains("outside the sweep"),
+        "{e}"
+    );
+}
+
+#[test]
+fn outputs_are_deterministic() {
+    let s = crossed(-1, LEG3_APART);
+    let a = collision::validate_scenario(&s).unwrap();
+    let b = collision::validate_scenario(&s).unwrap();
+    assert_eq!(a, b);
+    let csv = collision::table::csv(&a).unwrap();
+    assert_eq!(csv, collision::table::csv(&b).unwrap());
+    let text = String::from_utf8(csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + a.rows.len());
+    assert!(text.contains("distal1/distal2"));
+    let svgs = collision::svg::limiting_drawings(&a).unwrap();
+    assert!(!svgs.is_empty());
+    let (stem, svg) = svgs
+        .iter()
+        .find(|(s, _)| s.contains("distal1-distal2"))
+        .unwrap();
+    assert!(stem.starts_with("crossed_"));
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(svg.contains(collision::svg::HIGHLIGHT));
+    assert_eq!(svgs, collision::svg::limiting_drawings(&b).unwrap());
+}
