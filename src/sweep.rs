@@ -70,3 +70,20 @@ pub fn run(scenarios: &[Scenario]) -> Result<Vec<CellResult>, Error> {
         .collect();
     jobs.par_iter().map(|(s, c)| run_cell(s, c)).collect()
 }
+
+/// Every cell of every scenario's sweep, in parallel, each with its own outcome (a cell that is
+/// unreachable or singular does not stop the others). In scenario, then grid order; the `usize`
+/// is the scenario's index in `scenarios`.
+pub fn run_each(scenarios: &[Scenario]) -> Vec<(usize, Cell, Result<CellResult, Error>)> {
+    let jobs: Vec<(usize, Cell)> = scenarios
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| cells(s).into_iter().map(move |c| (k, c)))
+        .collect();
+    jobs.into_par_iter()
+        .map(|(k, c)| {
+            let r = run_cell(&scenarios[k], &c);
+            (k, c, r)
+        })
+        .collect()
+}
