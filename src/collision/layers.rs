@@ -11,6 +11,10 @@
 /// Body index pairs `(a, b)`, one per bit of a pair mask.
 pub type PairIndex = [(usize, usize)];
 
+/// An assignment (layer per body), the number of layers it uses, and its feasible run of
+/// orientation indices `(first, last)` (`None` when the anchor is infeasible).
+pub type Assignment = (Vec<u32>, usize, Option<(usize, usize)>);
+
 fn valid(layers: &[u32], pairs: &PairIndex, conflicts: u128, upto: usize) -> bool {
     pairs.iter().enumerate().all(|(k, &(a, b))| {
         conflicts & (1u128 << k) == 0 || a.max(b) > upto || layers[a] != layers[b]
@@ -92,11 +96,11 @@ pub fn best_range(
     anchor: usize,
     k: usize,
     limit: usize,
-) -> Option<(Vec<u32>, usize, Option<(usize, usize)>)> {
+) -> Option<Assignment> {
     if count_assignments(n_bodies, k) > limit as f64 {
         return None;
     }
-    let mut best: Option<(Vec<u32>, usize, Option<(usize, usize)>)> = None;
+    let mut best: Option<Assignment> = None;
     let score =
         |r: &Option<(usize, usize)>| r.map(|(lo, hi)| (hi + 1, hi - lo + 1)).unwrap_or((0, 0));
     let mut layers = vec![0u32; n_bodies];
