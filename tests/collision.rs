@@ -506,3 +506,53 @@ fn outputs_are_deterministic() {
     assert!(svg.contains(collision::svg::HIGHLIGHT));
     assert_eq!(svgs, collision::svg::limiting_drawings(&b).unwrap());
 }
+
+#[test]
+fn sensor_specs_place_the_engine_shapes_on_simulation_bodies() {
+    // A simulation link body has its origin at the proximal joint and x along the link; the
+    // sensor's local pose must put the shape where the sweep's engine puts it.
+    use parry2d_f64::math::{Pose, Vector};
+    use pkm_harness::collision::engine::{body_pose, sensors};
+    let s = bundled("4rrr");
+    let m = &s.mechanism;
+    let pose = Vector3::new(0.03, -0.02, 0.4);
+    let mut data = Data::new(m);
+    kinematics::position(m, &mut data, &pose).unwrap();
+    for sp in sensors(m, &s.collision).unwrap() {
+        let frame = match sp.body {
+            Body::Proximal(i) => {
+                let st = &data.legs[i];
+                Pose::new(Vector::new(st.base.x, st.base.y), st.theta())
+            }
+            Body::Distal(i) => {
+                let st = &data.legs[i];
+                Pose::new(Vector::new(st.elbow.x, st.elbow.y), st.beta())
+            }
+            Body::Platform => Pose::new(Vector::new(pose.x, pose.y), pose.z),
+        };
+        let world = frame * sp.local_pose;
+        let want = body_pose(&data, &pose, sp.body);
+        assert!(
+            (world.translation - want.translation).length() < 1e-12,
+            "{}",
+            sp.body
+        );
+        assert!(
+            (world.rotation.angle() - want.rotation.angle()).abs() < 1e-12,
+            "{}",
+            sp.body
+        );
+        let n = m.n_legs();
+        assert_eq!(sp.memberships, 1 << sp.body.index(n));
+        for other in Body::all(n) {
+            let counted = Pair::new(sp.body, other, n).is_some();
+            assert_eq!(
+                sp.filter & (1 << other.index(n)) != 0,
+                counted,
+                "{} / {}",
+                sp.body,
+                other
+            );
+        }
+    }
+}

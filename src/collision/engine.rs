@@ -165,3 +165,46 @@ impl EngineBodies {
         })
     }
 }
+
+/// What a Rapier simulation needs to give one body a sensor collider: the shape, its pose in the
+/// simulation body's frame, and the collision groups (see [`super::shapes::collision_groups`]).
+#[derive(Clone)]
+pub struct SensorSpec {
+    /// The body.
+    pub body: Body,
+    /// Its parry shape (Rapier takes a `SharedShape` as is).
+    pub shape: SharedShape,
+    /// Pose of the shape in a body frame whose origin is the link's proximal joint (`A_i` for a
+    /// proximal link, `M_i` for a distal one) with x along the link — the simulation's link-body
+    /// convention — or, for the platform, the platform frame (origin `c`, rotated by φ).
+    pub local_pose: Pose,
+    /// Group memberships (one bit per body index).
+    pub memberships: u32,
+    /// Group filter (the bodies on the same layer that share no joint with this one).
+    pub filter: u32,
+}
+
+/// Sensor specifications of every body of `model`, in body index order.
+///
+/// Errors: more than 32 bodies (15 legs).
+pub fn sensors(model: &Mechanism, spec: &CollisionSpec) -> Result<Vec<SensorSpec>, Error> {
+    let n = model.n_legs();
+    Body::all(n)
+        .into_iter()
+        .map(|body| {
+            let (memberships, filter) = super::shapes::collision_groups(spec, n, body.index(n))?;
+            let half = match body {
+                Body::Proximal(i) => 0.5 * model.legs[i].proximal.length,
+                Body::Distal(i) => 0.5 * model.legs[i].distal.length,
+                Body::Platform => 0.0,
+            };
+            Ok(SensorSpec {
+                body,
+                shape: body_shape(model, spec, body),
+                local_pose: Pose::new(Vector::new(half, 0.0), 0.0),
+                memberships,
+                filter,
+            })
+        })
+        .collect()
+}

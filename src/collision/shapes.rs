@@ -102,6 +102,20 @@ pub struct Pair {
 }
 
 impl Pair {
+    /// The pair of bodies `x` and `y` in index order, or `None` when they are the same body or
+    /// share a joint (such pairs are never counted), for an `n`-leg mechanism.
+    pub fn new(x: Body, y: Body, n: usize) -> Option<Pair> {
+        if x == y || shares_joint(x, y, n) {
+            return None;
+        }
+        let (a, b) = if x.index(n) < y.index(n) {
+            (x, y)
+        } else {
+            (y, x)
+        };
+        Some(Pair { a, b })
+    }
+
     /// `a/b`, e.g. `distal1/distal2`.
     pub fn name(&self) -> String {
         format!("{}/{}", self.a.name(), self.b.name())

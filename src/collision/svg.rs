@@ -87,23 +87,23 @@ pub fn draw(
     let pad = grow + 0.02;
     lo -= Vector2::new(pad, pad);
     hi += Vector2::new(pad, pad);
-    let legend_h = 0.012 * (3 + layers_used(spec, n).len()) as f64;
+    let legend_h = 0.025 * (2 + layers_used(spec, n).len()) as f64;
     let (w, h) = (hi.x - lo.x, hi.y - lo.y + legend_h);
     let mut out = String::new();
     let _ = writeln!(
         out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="{} {} {} {}" width="{:.0}mm" height="{:.0}mm" font-family="sans-serif">"#,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="{} {} {} {}" width="{:.0}" height="{:.0}" font-family="sans-serif">"#,
         mm(lo.x),
         mm(-hi.y - legend_h),
         mm(w),
         mm(h),
-        w * 1000.0,
-        h * 1000.0
+        800.0,
+        800.0 * h / w
     );
     let _ = writeln!(out, "<title>{}</title>", escape(title));
     // Legend (unflipped).
-    let fs = mm(0.008);
-    let mut y = -hi.y - legend_h + 0.01;
+    let fs = mm(0.018);
+    let mut y = -hi.y - legend_h + 0.02;
     let _ = writeln!(
         out,
         r#"<text x="{}" y="{}" font-size="{fs}">{}</text>"#,
@@ -111,7 +111,7 @@ pub fn draw(
         mm(y),
         escape(title)
     );
-    y += 0.012;
+    y += 0.025;
     if let Some(p) = highlight {
         let _ = writeln!(
             out,
@@ -122,7 +122,7 @@ pub fn draw(
         );
     }
     for l in layers_used(spec, n) {
-        y += 0.012;
+        y += 0.025;
         let _ = writeln!(
             out,
             r#"<text x="{}" y="{}" font-size="{fs}" fill="{}">layer {l}</text>"#,
