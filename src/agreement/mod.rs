@@ -3,6 +3,7 @@
 
 pub mod analytic;
 pub mod simulation;
+pub mod collision;
 
 /// How a check's value is judged against its tolerance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
