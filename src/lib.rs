@@ -14,6 +14,7 @@
 //! 5. `xtask` (the command line).
 
 pub mod agreement;
+pub mod calibration;
 pub mod collision;
 pub mod data;
 pub mod dynamics;

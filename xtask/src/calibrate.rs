@@ -1,13 +1,154 @@
-//! `cargo xtask calibrate`: fit the paper's omitted parameters to its Table 2.
+//! `cargo xtask calibrate`: fit the paper's omitted parameters to its Table 2, test the fit on
+//! held-out cells, write the fitted machines as scenarios and the results under
+//! `reports/calibration/`.
 
 use crate::common::Outcome;
-use anyhow::{bail, Result};
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use pkm_harness::calibration::{self, fit::Progress, render, CalibrationConfig};
+use pkm_harness::scenario::Scenario;
+use pkm_harness::tables;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// Arguments of `calibrate`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Seed of the start points (the result is deterministic for a fixed seed).
+    #[arg(long, default_value_t = 2015)]
+    seed: u64,
+    /// Screening start points per discrete combination.
+    #[arg(long)]
+    starts: Option<usize>,
+    /// Nelder–Mead iterations per run.
+    #[arg(long)]
+    iters: Option<u64>,
+    /// Folder of the results (CSV and the Markdown fragment).
+    #[arg(long, default_value = "reports/calibration")]
+    out: PathBuf,
+    /// Folder of the fitted scenarios.
+    #[arg(long, default_value = "scenarios/fitted")]
+    scenarios_out: PathBuf,
+}
 
-/// Not built yet.
-pub fn run(_a: Args) -> Result<Outcome> {
-    bail!("calibrate: not implemented yet")
+struct Bar(Mutex<Option<ProgressBar>>, bool);
+
+impl Progress for Bar {
+    fn stage(&self, name: &str, total: u64) {
+        if let Ok(mut g) = self.0.lock() {
+            if let Some(b) = g.take() {
+                b.finish_and_clear();
+            }
+            let b = if self.1 {
+                ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr())
+            } else {
+                ProgressBar::hidden()
+            };
+            b.set_style(
+                ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {elapsed}/{eta}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+            );
+            b.set_message(name.to_string());
+            *g = Some(b);
+        }
+    }
+
+    fn inc(&self, n: u64) {
+        if let Ok(g) = self.0.lock() {
+            if let Some(b) = g.as_ref() {
+                b.inc(n);
+            }
+        }
+    }
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+    }
+    tables::write_atomic(path, bytes)?;
+    Ok(())
+}
+
+/// Runs the default search and writes its results.
+pub fn run(a: Args) -> Result<Outcome> {
+    let mut cfg = CalibrationConfig::new(Path::new("."));
+    cfg.fit.seed = a.seed;
+    if let Some(s) = a.starts {
+        cfg.fit.screen_starts = s;
+    }
+    if let Some(i) = a.iters {
+        cfg.fit.max_iters = i;
+    }
+    let bar = Bar(Mutex::new(None), std::io::stderr().is_terminal());
+    let report = calibration::calibrate(&cfg, &bar)?;
+    if let Ok(mut g) = bar.0.lock() {
+        if let Some(b) = g.take() {
+            b.finish_and_clear();
+        }
+    }
+    write(&a.out.join("calibration.md"), render::markdown(&report).as_bytes())?;
+    write(&a.out.join("cells.csv"), &render::cells_csv(&report)?)?;
+    write(&a.out.join("params.csv"), &render::params_csv(&report)?)?;
+    write(&a.out.join("profiles.csv"), &render::profiles_csv(&report)?)?;
+    let mut outcome = Outcome::Passed;
+    if let Some(primary) = report.primary() {
+        for (name, text) in render::fitted_scenarios(&report, primary) {
+            let path = a.scenarios_out.join(&name);
+            // The written file must load as an ordinary scenario.
+            Scenario::from_toml(&text, &path)?;
+            write(&path, text.as_bytes())?;
+            println!("wrote {}", path.display());
+        }
+    }
+    for f in [&report.heldout, &report.all].into_iter().flatten() {
+        let b = &f.fit.best;
+        println!(
+            "{}: accounting {}, objective {:.4} (full raster), s* = {:.4} (line {:.4} s, step {:.4} s)",
+            f.id,
+            b.accounting.name(),
+            f.objective_final,
+            f.time_scale,
+            f.horizontal_duration,
+            f.vertical_duration
+        );
+        println!(
+            "  in-sample: Spearman {:.3}, mean |ln ratio| {:.4}",
+            f.in_sample.spearman, f.in_sample.mean_abs_log
+        );
+        if let Some(h) = &f.held_out {
+            println!(
+                "  held-out:  Spearman {:.3}, mean |ln ratio| {:.4}",
+                h.spearman, h.mean_abs_log
+            );
+        }
+        for c in &f.claims {
+            println!(
+                "  claim {:<36} paper {:<5} model {:<5} {}",
+                c.name,
+                if c.paper.holds { "holds" } else { "fails" },
+                if c.model.holds { "holds" } else { "fails" },
+                c.model.detail
+            );
+        }
+        println!(
+            "  {} sweep evaluations, {} cell evaluations, {} NM runs in {:.1} s",
+            f.fit.sweep_evaluations, f.fit.cell_evaluations, f.fit.runs, f.fit.seconds
+        );
+        if f.cells.iter().any(|c| c.model.is_none()) {
+            outcome = Outcome::Failed;
+        }
+    }
+    println!(
+        "one 72-cell sweep: {:.4} s (search fidelity), {:.4} s (screening); one full-raster cell {:?} s; total {:.1} s on {} threads; wrote {}",
+        report.sweep_seconds,
+        report.screen_sweep_seconds,
+        report.full_cell_seconds,
+        report.seconds,
+        report.threads,
+        a.out.display()
+    );
+    Ok(outcome)
 }
