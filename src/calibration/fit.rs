@@ -138,13 +138,13 @@ impl Default for FitConfig {
         FitConfig {
             seed: 2015,
             screen_starts: 12,
-            candidates: 4,
+            candidates: 3,
             polish_starts: 2,
-            max_iters: 250,
+            max_iters: 160,
             restarts: 1,
             simplex_step: 0.15,
             screen_fidelity: Fidelity::Lines {
-                nodes: 3,
+                nodes: 4,
                 line_steps: 16,
                 step_steps: 4,
             },

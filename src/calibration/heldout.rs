@@ -96,3 +96,17 @@ pub fn metrics(model: &[f64], paper: &[f64]) -> Metrics {
         max_abs_log: l.iter().fold(0.0_f64, |a, x| a.max(x.abs())),
     }
 }
+
+/// [`metrics`] after the closed-form best common scale (the time scale) is applied to `model`:
+/// every energy divided by `exp(mean ln(model/paper))`.
+pub fn metrics_rescaled(model: &[f64], paper: &[f64]) -> Metrics {
+    let r: Vec<f64> = model
+        .iter()
+        .zip(paper)
+        .map(|(m, p)| (m / p).ln())
+        .collect();
+    let (mean, _) = crate::calibration::objective::best_log_offset(&r);
+    let k = (-mean).exp();
+    let scaled: Vec<f64> = model.iter().map(|m| m * k).collect();
+    metrics(&scaled, paper)
+}

@@ -23,7 +23,7 @@ use crate::scenario::Scenario;
 use crate::trajectory::Trajectory;
 use eval::{cell_energies, Fidelity, LineQuadrature};
 use fit::{bounds, Candidate, FitConfig, FitResult, Progress, SearchSpace};
-use heldout::{metrics, Metrics};
+use heldout::{metrics, metrics_rescaled, Metrics};
 use objective::{Constraints, Objective};
 use paper::{Machine, PaperCell, PaperTable};
 use params::{ParamId, Params, Template};
@@ -162,6 +162,22 @@ pub struct AccountingRow {
     pub note: String,
 }
 
+/// The held-out prediction under one choice of the guide (the held-out split cannot choose it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GuideChoice {
+    /// Guide leg (0-based).
+    pub leg: usize,
+    /// Direction sign (+1 = +x).
+    pub sign: i8,
+    /// Whether this is the choice the split used (the bundled scenario's).
+    pub used: bool,
+    /// Metrics on the held-out cells (search fidelity, the fit's time scale); `None` if a cell
+    /// could not be evaluated.
+    pub held_out: Option<Metrics>,
+    /// The δ claim under this choice.
+    pub delta_claim: Option<ClaimValue>,
+}
+
 /// The outcome of one fit (one cell mask).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FitReport {
@@ -200,6 +216,8 @@ pub struct FitReport {
     pub screen_error: [Option<f64>; 4],
     /// Wall time of the final evaluation of all cells (s).
     pub final_seconds: f64,
+    /// Held-out prediction under every guide choice (only when the (P)RRR+2RRR is held out).
+    pub guide_sensitivity: Vec<GuideChoice>,
 }
 
 /// Everything a calibration run found, as plain data.
@@ -447,7 +465,7 @@ fn analyse(
     fit: FitResult,
     cfg: &CalibrationConfig,
     screen: &Objective,
-    profiles: bool,
+    detailed: bool,
 ) -> Result<FitReport, Error> {
     let t = &obj.template;
     let best: &Candidate = &fit.best;
@@ -587,12 +605,12 @@ fn analyse(
                     searched: true,
                     objective: Some(c.score.objective),
                     in_sample: (m.iter().all(|x| *x > 0.0) && !m.is_empty())
-                        .then(|| metrics(&m, &pp)),
+                        .then(|| metrics_rescaled(&m, &pp)),
                     note: format!(
-                        "best discrete choice: modes3 {:?}, modes4 {:?}, guide leg {} sign {:+}, inertia about {}/{}",
+                        "its best point: modes3 {:?}, modes4 {:?}, guide on leg {} sign {:+}, inertia about {}/{} (search fidelity, own time scale)",
                         c.discrete.modes3,
                         c.discrete.modes4,
-                        c.discrete.guide_leg,
+                        c.discrete.guide_leg + 1,
                         c.discrete.guide_sign,
                         c.discrete.inertia_ref[0].name(),
                         c.discrete.inertia_ref[1].name()
@@ -609,21 +627,33 @@ fn analyse(
                 ),
             },
             (Accounting::Absolute, None) => {
-                let sc = obj.evaluate(&p, &d, a);
-                let fitted: Vec<(f64, f64)> = cells
+                // Evaluated at the best point of `no_regeneration` (or of the fit).
+                let c = fit
+                    .per_accounting
                     .iter()
-                    .filter(|c| c.fitted)
-                    .filter_map(|c| c.model_all.map(|e| (e[a.index()], c.cell.energy)))
+                    .find(|c| c.accounting == Accounting::NoRegeneration)
+                    .unwrap_or(best);
+                let sc = obj.evaluate(&c.params, &c.discrete, a);
+                let fitted: Vec<(f64, f64)> = obj
+                    .grid
+                    .iter()
+                    .filter(|g| obj.is_fitted(g.index))
+                    .filter_map(|g| {
+                        obj.cell(g, &c.params, &c.discrete)
+                            .ok()
+                            .map(|e| (e[a.index()], table.cells[g.index].energy))
+                    })
                     .collect();
                 let (m, pp): (Vec<f64>, Vec<f64>) = fitted.into_iter().unzip();
                 AccountingRow {
                     accounting: a,
                     searched: false,
                     objective: Some(sc.objective),
-                    in_sample: (!m.is_empty()).then(|| metrics(&m, &pp)),
+                    in_sample: (m.iter().all(|x| *x > 0.0) && !m.is_empty())
+                        .then(|| metrics_rescaled(&m, &pp)),
                     note: format!(
-                        "at the best point of `{}`: Σ|p| = 2Σmax(p, 0) − Σp and Σp integrates to ≈ 0, so absolute = 2 × no_regeneration up to the net residue and has the same objective",
-                        acc.name()
+                        "at the best point of `{}`: Σ|p| = 2Σmax(p, 0) − Σp and Σp integrates to ≈ 0, so absolute = 2 × no_regeneration up to the net residue (a factor the time scale absorbs): same objective, not searched separately",
+                        c.accounting.name()
                     ),
                 }
             }
@@ -638,7 +668,7 @@ fn analyse(
         accountings.push(row);
     }
     // Profiles.
-    let profiles = if profiles {
+    let profiles = if detailed {
         let n = cfg.profile_points.max(3);
         let free = fit.free.clone();
         let jobs: Vec<(ParamId, f64)> = free
@@ -719,6 +749,68 @@ fn analyse(
     };
     let shortcut_error = rel(obj);
     let screen_error = rel(screen);
+    // The held-out (P)RRR+2RRR prediction under every guide choice.
+    let guide_sensitivity = if detailed && !obj.machine_fitted(Machine::Prrr2Rrr) {
+        let choices: Vec<(usize, i8)> = (0..3).flat_map(|l| [(l, 1i8), (l, -1i8)]).collect();
+        choices
+            .par_iter()
+            .map(|&(leg, sign)| {
+                let dg = params::Discrete {
+                    guide_leg: leg,
+                    guide_sign: sign,
+                    ..d
+                };
+                let vals: Vec<(usize, Option<f64>)> = obj
+                    .grid
+                    .iter()
+                    .filter(|g| g.machine == Machine::Prrr2Rrr)
+                    .map(|g| {
+                        (
+                            g.index,
+                            obj.cell(g, &p, &dg)
+                                .ok()
+                                .map(|e| e[acc.index()] * k)
+                                .filter(|x| *x > 0.0),
+                        )
+                    })
+                    .collect();
+                let ok = vals.iter().all(|(_, v)| v.is_some());
+                let held_out = ok.then(|| {
+                    let (m, pp): (Vec<f64>, Vec<f64>) = vals
+                        .iter()
+                        .filter(|(i, _)| !obj.is_fitted(*i))
+                        .filter_map(|(i, v)| v.map(|v| (v, table.cells[*i].energy)))
+                        .unzip();
+                    metrics(&m, &pp)
+                });
+                let look = |m: Machine, ph: f64, dl: Option<f64>| {
+                    vals.iter()
+                        .find(|(i, _)| {
+                            let c = &table.cells[*i];
+                            c.machine == m && c.phi_deg == ph && c.delta == dl
+                        })
+                        .and_then(|(_, v)| *v)
+                };
+                let delta_claim = ok.then(|| {
+                    evaluate_claims(&look, &table.phis_deg(), &table.deltas())
+                        .pop()
+                        .unwrap_or(ClaimValue {
+                            holds: false,
+                            detail: String::new(),
+                        })
+                });
+                GuideChoice {
+                    leg,
+                    sign,
+                    used: leg == d.guide_leg && sign == d.guide_sign,
+                    held_out,
+                    delta_claim,
+                }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     Ok(FitReport {
         id: id.to_string(),
         title: title.to_string(),
@@ -739,6 +831,7 @@ fn analyse(
         shortcut_error,
         screen_error,
         final_seconds,
+        guide_sensitivity,
         fit,
     })
 }

@@ -148,6 +148,31 @@ fn fit_section(out: &mut String, f: &FitReport, report: &CalibrationReport) {
             a.note
         );
     }
+    if !f.guide_sensitivity.is_empty() {
+        let _ = writeln!(
+            out,
+            "\nThe split cannot choose the guide (no (P)RRR+2RRR cell is fitted); it keeps the bundled choice. The prediction under every choice (search fidelity, the fit's time scale; not used for any selection):\n"
+        );
+        let _ = writeln!(out, "| guide | used | held-out metrics | δ claim |");
+        let _ = writeln!(out, "|---|---|---|---|");
+        for g in &f.guide_sensitivity {
+            let _ = writeln!(
+                out,
+                "| leg {} along {}x | {} | {} | {} |",
+                g.leg + 1,
+                if g.sign > 0 { "+" } else { "−" },
+                if g.used { "yes" } else { "no" },
+                g.held_out
+                    .as_ref()
+                    .map(metrics_line)
+                    .unwrap_or_else(|| "a cell is unreachable or singular".into()),
+                g.delta_claim
+                    .as_ref()
+                    .map(|c| format!("{} — {}", if c.holds { "holds" } else { "FAILS" }, c.detail))
+                    .unwrap_or_else(|| "—".into())
+            );
+        }
+    }
     let _ = writeln!(out, "\n| claim | paper's table | fitted model |");
     let _ = writeln!(out, "|---|---|---|");
     for c in &f.claims {

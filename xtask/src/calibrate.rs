@@ -24,6 +24,9 @@ pub struct Args {
     /// Nelder–Mead iterations per run.
     #[arg(long)]
     iters: Option<u64>,
+    /// Discrete combinations polished by Nelder–Mead.
+    #[arg(long)]
+    candidates: Option<usize>,
     /// Folder of the results (CSV and the Markdown fragment).
     #[arg(long, default_value = "reports/calibration")]
     out: PathBuf,
@@ -78,6 +81,9 @@ pub fn run(a: Args) -> Result<Outcome> {
     cfg.fit.seed = a.seed;
     if let Some(s) = a.starts {
         cfg.fit.screen_starts = s;
+    }
+    if let Some(c) = a.candidates {
+        cfg.fit.candidates = c;
     }
     if let Some(i) = a.iters {
         cfg.fit.max_iters = i;
