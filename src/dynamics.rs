@@ -173,8 +173,8 @@ pub fn kinetic_energy(model: &Mechanism, data: &Data, vel: &Vector3<f64>, phi: f
         let p = &leg.proximal;
         let d = &leg.distal;
         let v1 = perp(st.e_theta) * (p.com * st.theta_dot);
-        let v2 = perp(st.e_theta) * (p.length * st.theta_dot)
-            + perp(st.e_beta) * (d.com * st.beta_dot);
+        let v2 =
+            perp(st.e_theta) * (p.length * st.theta_dot) + perp(st.e_beta) * (d.com * st.beta_dot);
         ke += 0.5 * (p.mass * v1.norm_squared() + p.inertia * st.theta_dot * st.theta_dot);
         ke += 0.5 * (d.mass * v2.norm_squared() + d.inertia * st.beta_dot * st.beta_dot);
     }

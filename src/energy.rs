@@ -73,10 +73,7 @@ pub fn powers(actuator_powers: impl IntoIterator<Item = f64>) -> Energies {
 
 /// Actuator powers at the last inverse-dynamics sample: `τ_i θ̇_i` for each actuated base
 /// revolute, then `f_k v_k` for each actuated guide (`v_k = 0`: guides are held fixed).
-pub fn actuator_powers<'a>(
-    model: &'a Mechanism,
-    data: &'a Data,
-) -> impl Iterator<Item = f64> + 'a {
+pub fn actuator_powers<'a>(model: &'a Mechanism, data: &'a Data) -> impl Iterator<Item = f64> + 'a {
     let rotary = model
         .legs
         .iter()

@@ -133,7 +133,10 @@ fn check_positive(field: String, value: f64) -> Result<(), Error> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(Error::model(field, format!("must be a positive finite number, got {value}")))
+        Err(Error::model(
+            field,
+            format!("must be a positive finite number, got {value}"),
+        ))
     }
 }
 

@@ -40,7 +40,9 @@ pub fn run_cell(scenario: &Scenario, cell: &Cell) -> Result<CellResult, Error> {
             "{}: cell φ = {:.3}°{}: {e}",
             scenario.path.display(),
             cell.phi.to_degrees(),
-            cell.delta.map(|d| format!(", δ = {d} m")).unwrap_or_default()
+            cell.delta
+                .map(|d| format!(", δ = {d} m"))
+                .unwrap_or_default()
         ))
     })?;
     Ok(CellResult {

@@ -23,7 +23,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
     let name = path
         .file_name()
         .ok_or_else(|| Error::Invalid(format!("{}: not a file path", path.display())))?;
-    let tmp = dir.join(format!(".tmp-{}-{}", std::process::id(), name.to_string_lossy()));
+    let tmp = dir.join(format!(
+        ".tmp-{}-{}",
+        std::process::id(),
+        name.to_string_lossy()
+    ));
     let res = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -55,11 +59,14 @@ pub fn read_states(path: &Path) -> Result<Vec<Motion>, Error> {
     const COLS: [&str; 9] = ["x", "y", "phi", "xd", "yd", "phid", "xdd", "ydd", "phidd"];
     let mut idx = [0usize; 9];
     for (k, c) in COLS.iter().enumerate() {
-        idx[k] = headers.iter().position(|h| h == *c).ok_or_else(|| Error::Input {
-            file: file.clone(),
-            line: 1,
-            reason: format!("missing column `{c}` (need {})", COLS.join(",")),
-        })?;
+        idx[k] = headers
+            .iter()
+            .position(|h| h == *c)
+            .ok_or_else(|| Error::Input {
+                file: file.clone(),
+                line: 1,
+                reason: format!("missing column `{c}` (need {})", COLS.join(",")),
+            })?;
     }
     let mut out = Vec::new();
     for rec in rdr.records() {
@@ -72,11 +79,15 @@ pub fn read_states(path: &Path) -> Result<Vec<Motion>, Error> {
         let mut v = [0.0; 9];
         for (k, &i) in idx.iter().enumerate() {
             let s = rec.get(i).unwrap_or("");
-            v[k] = s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| Error::Input {
-                file: file.clone(),
-                line,
-                reason: format!("column `{}`: `{s}` is not a finite number", COLS[k]),
-            })?;
+            v[k] = s
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| Error::Input {
+                    file: file.clone(),
+                    line,
+                    reason: format!("column `{}`: `{s}` is not a finite number", COLS[k]),
+                })?;
         }
         out.push(Motion {
             pos: Vector3::new(v[0], v[1], v[2]),
@@ -136,7 +147,11 @@ pub fn energy_csv(results: &[CellResult]) -> Result<Vec<u8>, Error> {
         "phi_deg".into(),
         "delta_m".into(),
     ];
-    header.extend(Accounting::ALL.iter().map(|a| format!("energy_{}_j", a.name())));
+    header.extend(
+        Accounting::ALL
+            .iter()
+            .map(|a| format!("energy_{}_j", a.name())),
+    );
     header.extend([
         "peak_torque_nm".into(),
         "peak_guide_force_n".into(),

@@ -151,7 +151,10 @@ impl Trajectory {
             ));
         }
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(Error::trajectory("dt", format!("must be positive, got {dt}")));
+            return Err(Error::trajectory(
+                "dt",
+                format!("must be positive, got {dt}"),
+            ));
         }
         if poses.iter().any(|p| !p.iter().all(|v| v.is_finite())) {
             return Err(Error::trajectory("waypoints", "must be finite"));
@@ -197,7 +200,10 @@ impl Trajectory {
             ("dt", dt),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::trajectory(name, format!("must be positive, got {v}")));
+                return Err(Error::trajectory(
+                    name,
+                    format!("must be positive, got {v}"),
+                ));
             }
         }
         let lines_f = r.side / r.step;

@@ -168,7 +168,14 @@ impl LineQuadrature {
     pub fn samples_per_cell(&self) -> usize {
         self.families
             .iter()
-            .map(|f| f.nodes.len() * (1 + if f.line { self.line_steps } else { self.step_steps }))
+            .map(|f| {
+                f.nodes.len()
+                    * (1 + if f.line {
+                        self.line_steps
+                    } else {
+                        self.step_steps
+                    })
+            })
             .sum()
     }
 

@@ -16,10 +16,10 @@
 
 use crate::calibration::eval::Fidelity;
 use crate::calibration::objective::{Block, BlockEval, Objective, Score};
+use crate::calibration::paper::Machine;
 use crate::calibration::params::{
     all_modes, Discrete, InertiaRef, ParamId, Params, Template, N_PARAMS,
 };
-use crate::calibration::paper::Machine;
 use crate::energy::Accounting;
 use crate::error::Error;
 use argmin::core::{CostFunction, Executor, State};
@@ -90,14 +90,21 @@ impl SearchSpace {
             .filter(|p| match p {
                 ParamId::ProximalCom | ParamId::DistalCom => true,
                 _ => {
-                    (three && p.affects(Machine::ThreeRrr))
-                        || (four && p.affects(Machine::FourRrr))
+                    (three && p.affects(Machine::ThreeRrr)) || (four && p.affects(Machine::FourRrr))
                 }
             })
             .collect();
         SearchSpace {
-            modes3: if three { all_modes::<3>() } else { vec![d0.modes3] },
-            modes4: if four { all_modes::<4>() } else { vec![d0.modes4] },
+            modes3: if three {
+                all_modes::<3>()
+            } else {
+                vec![d0.modes3]
+            },
+            modes4: if four {
+                all_modes::<4>()
+            } else {
+                vec![d0.modes4]
+            },
             guides,
             inertia_refs: InertiaRef::ALL
                 .into_iter()

@@ -81,11 +81,7 @@ pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
 
 /// Metrics of `model` against `paper` (same order, positive values).
 pub fn metrics(model: &[f64], paper: &[f64]) -> Metrics {
-    let l: Vec<f64> = model
-        .iter()
-        .zip(paper)
-        .map(|(m, p)| (m / p).ln())
-        .collect();
+    let l: Vec<f64> = model.iter().zip(paper).map(|(m, p)| (m / p).ln()).collect();
     let n = l.len();
     let nf = n.max(1) as f64;
     Metrics {
@@ -100,11 +96,7 @@ pub fn metrics(model: &[f64], paper: &[f64]) -> Metrics {
 /// [`metrics`] after the closed-form best common scale (the time scale) is applied to `model`:
 /// every energy divided by `exp(mean ln(model/paper))`.
 pub fn metrics_rescaled(model: &[f64], paper: &[f64]) -> Metrics {
-    let r: Vec<f64> = model
-        .iter()
-        .zip(paper)
-        .map(|(m, p)| (m / p).ln())
-        .collect();
+    let r: Vec<f64> = model.iter().zip(paper).map(|(m, p)| (m / p).ln()).collect();
     let (mean, _) = crate::calibration::objective::best_log_offset(&r);
     let k = (-mean).exp();
     let scaled: Vec<f64> = model.iter().map(|m| m * k).collect();

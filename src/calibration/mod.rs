@@ -10,10 +10,10 @@
 
 pub mod eval;
 pub mod fit;
+pub mod heldout;
 pub mod objective;
 pub mod paper;
 pub mod params;
-pub mod heldout;
 pub mod render;
 
 use crate::data::Data;
@@ -303,12 +303,22 @@ pub fn evaluate_claims(
     let hi: Vec<f64> = phis.iter().copied().filter(|&p| p >= 45.0).collect();
     let pairs: Option<Vec<(f64, f64)>> = hi
         .iter()
-        .map(|&p| Some((e(Machine::FourRrr, p, None)?, e(Machine::ThreeRrr, p, None)?)))
+        .map(|&p| {
+            Some((
+                e(Machine::FourRrr, p, None)?,
+                e(Machine::ThreeRrr, p, None)?,
+            ))
+        })
         .collect();
     let lo_pairs: Option<Vec<(f64, f64)>> = phis
         .iter()
         .filter(|&&p| p < 45.0)
-        .map(|&p| Some((e(Machine::FourRrr, p, None)?, e(Machine::ThreeRrr, p, None)?)))
+        .map(|&p| {
+            Some((
+                e(Machine::FourRrr, p, None)?,
+                e(Machine::ThreeRrr, p, None)?,
+            ))
+        })
         .collect();
     out.push(match (pairs, lo_pairs) {
         (Some(v), Some(lo)) => {
@@ -370,10 +380,7 @@ pub fn evaluate_claims(
         },
     );
     // 4. δ = −0.3 best.
-    let target = deltas
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
+    let target = deltas.iter().copied().fold(f64::INFINITY, f64::min);
     let per_phi: Option<Vec<(f64, f64)>> = phis
         .iter()
         .map(|&p| {
@@ -485,7 +492,8 @@ fn analyse(
             let raster = t.raster(c.machine, &p, c.phi);
             match final_fid {
                 Fidelity::Full { dt } => {
-                    let traj = Trajectory::raster(&raster, t.profile, dt).map_err(|e| e.to_string())?;
+                    let traj =
+                        Trajectory::raster(&raster, t.profile, dt).map_err(|e| e.to_string())?;
                     let mut data = Data::new(&model);
                     let tot = energy::trajectory_energy(&model, &traj, &mut data)
                         .map_err(|e| format!("{}: {e}", table.cells[c.index].label()))?;
@@ -713,7 +721,11 @@ fn analyse(
                     flat.iter().copied().fold(f64::INFINITY, f64::min),
                     flat.iter().copied().fold(f64::NEG_INFINITY, f64::max),
                 );
-                let (a, b) = if a.is_finite() { (a, b) } else { (p.get(id), p.get(id)) };
+                let (a, b) = if a.is_finite() {
+                    (a, b)
+                } else {
+                    (p.get(id), p.get(id))
+                };
                 ProfileSlice {
                     param: id,
                     value: p.get(id),
@@ -730,11 +742,8 @@ fn analyse(
     };
     // Shortcut errors against the final evaluation.
     let rel = |o: &Objective| -> [Option<f64>; 4] {
-        let fast: Vec<Option<Energies>> = o
-            .grid
-            .par_iter()
-            .map(|c| o.cell(c, &p, &d).ok())
-            .collect();
+        let fast: Vec<Option<Energies>> =
+            o.grid.par_iter().map(|c| o.cell(c, &p, &d).ok()).collect();
         let mut out = [None; 4];
         for (a, slot) in out.iter_mut().enumerate().skip(1) {
             let mut m = 0.0_f64;
@@ -839,7 +848,10 @@ fn analyse(
 /// Runs the calibration: the bundled guess as a baseline, the held-out split and the fit on
 /// every cell (as configured), each re-evaluated on the full raster. Deterministic for a fixed
 /// seed.
-pub fn calibrate(cfg: &CalibrationConfig, progress: &dyn Progress) -> Result<CalibrationReport, Error> {
+pub fn calibrate(
+    cfg: &CalibrationConfig,
+    progress: &dyn Progress,
+) -> Result<CalibrationReport, Error> {
     let t_start = Instant::now();
     let table = PaperTable::from_file(&cfg.table)?;
     let template = load_template(cfg)?;
@@ -857,13 +869,7 @@ pub fn run(
 ) -> Result<CalibrationReport, Error> {
     let all_mask = heldout::all_mask(table);
     let mk = |mask: &[bool], fid: Fidelity| {
-        Objective::new(
-            template.clone(),
-            table,
-            mask,
-            fid,
-            cfg.constraints.clone(),
-        )
+        Objective::new(template.clone(), table, mask, fid, cfg.constraints.clone())
     };
     // Timing of one sweep (one thread).
     let obj_all = mk(&all_mask, cfg.search_fidelity)?;
@@ -881,7 +887,14 @@ pub fn run(
         let c = &obj_all.grid[0];
         let m = template.mechanism(c.machine, &p0, &d0, c.delta)?;
         let r = template.raster(c.machine, &p0, c.phi);
-        cell_energies(&m, &r, template.profile, &Fidelity::Full { dt: template.dt }, None).is_ok()
+        cell_energies(
+            &m,
+            &r,
+            template.profile,
+            &Fidelity::Full { dt: template.dt },
+            None,
+        )
+        .is_ok()
     };
     let full_cell_seconds = full_one.then(|| t0.elapsed().as_secs_f64());
     // Baseline: the bundled scenarios' values, accounting as written there.

@@ -312,7 +312,9 @@ impl Objective {
         let c = &self.constraints;
         if let Err(_e) = self.template.model_links(p, d) {
             let l = &self.template.links[1];
-            let excess = (l.mass * p.get(crate::calibration::params::ParamId::DistalCom).powi(2)
+            let excess = (l.mass
+                * p.get(crate::calibration::params::ParamId::DistalCom)
+                    .powi(2)
                 - l.inertia)
                 .max(0.0)
                 / l.inertia;

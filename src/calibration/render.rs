@@ -88,8 +88,8 @@ fn fit_section(out: &mut String, f: &FitReport, report: &CalibrationReport) {
     );
     let _ = writeln!(
         out,
-        "- search: {} discrete combinations screened, {} Nelder–Mead runs, {} sweep evaluations ({} cell evaluations), {:.1} s",
-        f.fit.combinations, f.fit.runs, f.fit.sweep_evaluations, f.fit.cell_evaluations, f.fit.seconds
+        "- search: {} discrete combinations screened, {} Nelder–Mead runs, {} sweep evaluations ({} cell evaluations); wall times in `timing.csv`",
+        f.fit.combinations, f.fit.runs, f.fit.sweep_evaluations, f.fit.cell_evaluations
     );
     let _ = writeln!(
         out,
@@ -105,7 +105,10 @@ fn fit_section(out: &mut String, f: &FitReport, report: &CalibrationReport) {
             .collect::<Vec<_>>()
             .join("/")
     );
-    let _ = writeln!(out, "\n| parameter | value | unit | bounds | slice of the objective |");
+    let _ = writeln!(
+        out,
+        "\n| parameter | value | unit | bounds | slice of the objective |"
+    );
     let _ = writeln!(out, "|---|---|---|---|---|");
     let t = &report.template;
     for id in ParamId::ALL {
@@ -135,7 +138,10 @@ fn fit_section(out: &mut String, f: &FitReport, report: &CalibrationReport) {
         b.params.get(ParamId::BaseRadius4) / 2f64.sqrt(),
         b.params.get(ParamId::PlatformRadius4) / 2f64.sqrt()
     );
-    let _ = writeln!(out, "| accounting | searched | objective | in-sample metrics | note |");
+    let _ = writeln!(
+        out,
+        "| accounting | searched | objective | in-sample metrics | note |"
+    );
     let _ = writeln!(out, "|---|---|---|---|---|");
     for a in &f.accountings {
         let _ = writeln!(
@@ -144,7 +150,10 @@ fn fit_section(out: &mut String, f: &FitReport, report: &CalibrationReport) {
             a.accounting.name(),
             if a.searched { "yes" } else { "no" },
             opt(a.objective, 4),
-            a.in_sample.as_ref().map(metrics_line).unwrap_or_else(|| "—".into()),
+            a.in_sample
+                .as_ref()
+                .map(metrics_line)
+                .unwrap_or_else(|| "—".into()),
             a.note
         );
     }
@@ -226,15 +235,11 @@ pub fn markdown(report: &CalibrationReport) -> String {
     );
     let _ = writeln!(
         out,
-        "Evaluation: search fidelity {} ({} samples per cell; one 72-cell sweep {:.4} s on one thread), screening {} (one sweep {:.4} s); one full-raster cell {} s; final values on the full raster. {} threads, total {:.1} s.\n",
+        "Evaluation: search fidelity {} ({} samples per cell against {} on the full raster), screening {}; final values on the full raster. Wall times (one sweep, one full cell, each search) vary with the machine's load and are kept out of this deterministic section: see `timing.csv`.\n",
         report.config.search_fidelity.describe(),
         report.samples_per_cell,
-        report.sweep_seconds,
+        full_samples(report),
         report.config.fit.screen_fidelity.describe(),
-        report.screen_sweep_seconds,
-        opt(report.full_cell_seconds, 4),
-        report.threads,
-        report.seconds
     );
     let base = &report.baseline;
     let _ = writeln!(
@@ -299,13 +304,25 @@ pub fn cells_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
     w.write_record([
-        "fit", "manipulator", "phi_deg", "delta_m", "fitted", "paper_j", "model_j", "ratio",
-        "log_ratio", "error",
+        "fit",
+        "manipulator",
+        "phi_deg",
+        "delta_m",
+        "fitted",
+        "paper_j",
+        "model_j",
+        "ratio",
+        "log_ratio",
+        "error",
     ])
     .map_err(e)?;
-    for f in [Some(&report.baseline), report.heldout.as_ref(), report.all.as_ref()]
-        .into_iter()
-        .flatten()
+    for f in [
+        Some(&report.baseline),
+        report.heldout.as_ref(),
+        report.all.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
     {
         for c in &f.cells {
             w.write_record([
@@ -332,9 +349,13 @@ pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
     let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
     w.write_record(["fit", "quantity", "value", "unit", "note"])
         .map_err(e)?;
-    for f in [Some(&report.baseline), report.heldout.as_ref(), report.all.as_ref()]
-        .into_iter()
-        .flatten()
+    for f in [
+        Some(&report.baseline),
+        report.heldout.as_ref(),
+        report.all.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
     {
         let b = &f.fit.best;
         let mut row = |q: &str, v: String, u: &str, n: String| {
@@ -347,29 +368,86 @@ pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
                 .find(|p| p.param == id)
                 .map(profile_note)
                 .unwrap_or_else(|| "not searched".into());
-            row(id.name(), fmt(id.display(b.params.get(id))), id.unit(), note).map_err(e)?;
+            row(
+                id.name(),
+                fmt(id.display(b.params.get(id))),
+                id.unit(),
+                note,
+            )
+            .map_err(e)?;
         }
         let d = &b.discrete;
         row("modes_3rrr", modes(&d.modes3), "", String::new()).map_err(e)?;
         row("modes_4rrr", modes(&d.modes4), "", String::new()).map_err(e)?;
-        row("guide_leg", (d.guide_leg + 1).to_string(), "", "1-based".into()).map_err(e)?;
+        row(
+            "guide_leg",
+            (d.guide_leg + 1).to_string(),
+            "",
+            "1-based".into(),
+        )
+        .map_err(e)?;
         row("guide_sign", d.guide_sign.to_string(), "", "+1 = +x".into()).map_err(e)?;
-        row("inertia_about_proximal_link", d.inertia_ref[0].name().into(), "", String::new())
-            .map_err(e)?;
-        row("inertia_about_distal_link", d.inertia_ref[1].name().into(), "", String::new())
-            .map_err(e)?;
+        row(
+            "inertia_about_proximal_link",
+            d.inertia_ref[0].name().into(),
+            "",
+            String::new(),
+        )
+        .map_err(e)?;
+        row(
+            "inertia_about_distal_link",
+            d.inertia_ref[1].name().into(),
+            "",
+            String::new(),
+        )
+        .map_err(e)?;
         row("accounting", b.accounting.name().into(), "", String::new()).map_err(e)?;
-        row("objective_search", fmt(b.score.objective), "", String::new()).map_err(e)?;
+        row(
+            "objective_search",
+            fmt(b.score.objective),
+            "",
+            String::new(),
+        )
+        .map_err(e)?;
         row("objective_full", fmt(f.objective_final), "", String::new()).map_err(e)?;
         row("time_scale", fmt(f.time_scale), "", String::new()).map_err(e)?;
-        row("horizontal_duration", fmt(f.horizontal_duration), "s", String::new()).map_err(e)?;
-        row("vertical_duration", fmt(f.vertical_duration), "s", String::new()).map_err(e)?;
-        row("spearman_in_sample", fmt(f.in_sample.spearman), "", String::new()).map_err(e)?;
-        row("mean_abs_log_in_sample", fmt(f.in_sample.mean_abs_log), "", String::new())
-            .map_err(e)?;
+        row(
+            "horizontal_duration",
+            fmt(f.horizontal_duration),
+            "s",
+            String::new(),
+        )
+        .map_err(e)?;
+        row(
+            "vertical_duration",
+            fmt(f.vertical_duration),
+            "s",
+            String::new(),
+        )
+        .map_err(e)?;
+        row(
+            "spearman_in_sample",
+            fmt(f.in_sample.spearman),
+            "",
+            String::new(),
+        )
+        .map_err(e)?;
+        row(
+            "mean_abs_log_in_sample",
+            fmt(f.in_sample.mean_abs_log),
+            "",
+            String::new(),
+        )
+        .map_err(e)?;
         if let Some(h) = &f.held_out {
             row("spearman_held_out", fmt(h.spearman), "", String::new()).map_err(e)?;
-            row("mean_abs_log_held_out", fmt(h.mean_abs_log), "", String::new()).map_err(e)?;
+            row(
+                "mean_abs_log_held_out",
+                fmt(h.mean_abs_log),
+                "",
+                String::new(),
+            )
+            .map_err(e)?;
         }
         for c in &f.claims {
             row(
@@ -380,9 +458,20 @@ pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
             )
             .map_err(e)?;
         }
-        row("sweep_evaluations", f.fit.sweep_evaluations.to_string(), "", String::new())
-            .map_err(e)?;
-        row("search_seconds", fmt(f.fit.seconds), "s", String::new()).map_err(e)?;
+        row(
+            "sweep_evaluations",
+            f.fit.sweep_evaluations.to_string(),
+            "",
+            String::new(),
+        )
+        .map_err(e)?;
+        row(
+            "cell_evaluations",
+            f.fit.cell_evaluations.to_string(),
+            "",
+            String::new(),
+        )
+        .map_err(e)?;
     }
     w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
 }
@@ -410,6 +499,63 @@ pub fn profiles_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
                 .map_err(e)?;
             }
         }
+    }
+    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+}
+
+fn full_samples(report: &CalibrationReport) -> usize {
+    let r = &report.template.raster;
+    let lines = (r.side / r.step).round() as usize;
+    let per = (r.horizontal_duration / report.template.dt).round() as usize
+        + (r.vertical_duration / report.template.dt).round() as usize;
+    lines * per + 1
+}
+
+/// Wall times of the run as CSV (`quantity,seconds,note`): the only output that changes from run
+/// to run.
+pub fn timing_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
+    w.write_record(["quantity", "seconds", "note"]).map_err(e)?;
+    let mut rows: Vec<(String, Option<f64>, String)> = vec![
+        (
+            "sweep_search_fidelity".into(),
+            Some(report.sweep_seconds),
+            "one objective evaluation over all 72 cells, one thread".into(),
+        ),
+        (
+            "sweep_screen_fidelity".into(),
+            Some(report.screen_sweep_seconds),
+            "the same at the screening fidelity".into(),
+        ),
+        (
+            "full_raster_cell".into(),
+            report.full_cell_seconds,
+            "one cell on the full raster, one thread".into(),
+        ),
+    ];
+    for f in [report.heldout.as_ref(), report.all.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        rows.push((
+            format!("search_{}", f.id),
+            Some(f.fit.seconds),
+            format!(
+                "{} sweep evaluations, {} threads",
+                f.fit.sweep_evaluations, report.threads
+            ),
+        ));
+        rows.push((
+            format!("final_evaluation_{}", f.id),
+            Some(f.final_seconds),
+            "all 72 cells on the full raster".into(),
+        ));
+    }
+    rows.push(("total".into(), Some(report.seconds), String::new()));
+    for (q, v, n) in rows {
+        w.write_record([q, v.map(fmt).unwrap_or_default(), n])
+            .map_err(e)?;
     }
     w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
 }
@@ -502,41 +648,49 @@ pub fn fitted_scenarios(report: &CalibrationReport, f: &FitReport) -> Vec<(Strin
             );
             let _ = writeln!(s, "inertia_about = \"{}\"\n", d.inertia_ref[k].name());
         }
-        let (rb, rp, rot, angles, modes_v, cx, cy, ids): (f64, f64, f64, Vec<f64>, Vec<i8>, f64, f64, [ParamId; 5]) =
-            match m {
-                Machine::FourRrr => (
-                    p.get(ParamId::BaseRadius4),
-                    p.get(ParamId::PlatformRadius4),
-                    p.get(ParamId::Rotation4),
-                    angles4().to_vec(),
-                    d.modes4.to_vec(),
-                    p.get(ParamId::CentreX4),
-                    p.get(ParamId::CentreY4),
-                    [
-                        ParamId::BaseRadius4,
-                        ParamId::PlatformRadius4,
-                        ParamId::Rotation4,
-                        ParamId::CentreX4,
-                        ParamId::CentreY4,
-                    ],
-                ),
-                _ => (
-                    p.get(ParamId::BaseRadius3),
-                    p.get(ParamId::PlatformRadius3),
-                    p.get(ParamId::Rotation3),
-                    angles3().to_vec(),
-                    d.modes3.to_vec(),
-                    p.get(ParamId::CentreX3),
-                    p.get(ParamId::CentreY3),
-                    [
-                        ParamId::BaseRadius3,
-                        ParamId::PlatformRadius3,
-                        ParamId::Rotation3,
-                        ParamId::CentreX3,
-                        ParamId::CentreY3,
-                    ],
-                ),
-            };
+        let (rb, rp, rot, angles, modes_v, cx, cy, ids): (
+            f64,
+            f64,
+            f64,
+            Vec<f64>,
+            Vec<i8>,
+            f64,
+            f64,
+            [ParamId; 5],
+        ) = match m {
+            Machine::FourRrr => (
+                p.get(ParamId::BaseRadius4),
+                p.get(ParamId::PlatformRadius4),
+                p.get(ParamId::Rotation4),
+                angles4().to_vec(),
+                d.modes4.to_vec(),
+                p.get(ParamId::CentreX4),
+                p.get(ParamId::CentreY4),
+                [
+                    ParamId::BaseRadius4,
+                    ParamId::PlatformRadius4,
+                    ParamId::Rotation4,
+                    ParamId::CentreX4,
+                    ParamId::CentreY4,
+                ],
+            ),
+            _ => (
+                p.get(ParamId::BaseRadius3),
+                p.get(ParamId::PlatformRadius3),
+                p.get(ParamId::Rotation3),
+                angles3().to_vec(),
+                d.modes3.to_vec(),
+                p.get(ParamId::CentreX3),
+                p.get(ParamId::CentreY3),
+                [
+                    ParamId::BaseRadius3,
+                    ParamId::PlatformRadius3,
+                    ParamId::Rotation3,
+                    ParamId::CentreX3,
+                    ParamId::CentreY3,
+                ],
+            ),
+        };
         let _ = writeln!(s, "[platform]");
         let _ = writeln!(s, "mass = {:?}", t.platform.mass);
         let _ = writeln!(s, "inertia = {:?}", t.platform.inertia);
@@ -561,7 +715,11 @@ pub fn fitted_scenarios(report: &CalibrationReport, f: &FitReport) -> Vec<(Strin
         );
         for (i, (a, md)) in angles.iter().zip(&modes_v).enumerate() {
             let _ = writeln!(s, "[[legs]]");
-            let _ = writeln!(s, "base = {}", v2(rb * (a + rot).cos(), rb * (a + rot).sin()));
+            let _ = writeln!(
+                s,
+                "base = {}",
+                v2(rb * (a + rot).cos(), rb * (a + rot).sin())
+            );
             let _ = writeln!(s, "branch = {md}");
             let _ = writeln!(s, "actuated = true");
             if m == Machine::Prrr2Rrr && i == d.guide_leg {

@@ -256,9 +256,14 @@ impl Scenario {
             err(&field, reason)
         })?;
 
-        let gravity = raw.gravity.map(Vector2::from).unwrap_or_else(Vector2::zeros);
-        let default_prox = convert_link("links.proximal", &raw.links.proximal).map_err(|(f, r)| err(&f, r))?;
-        let default_dist = convert_link("links.distal", &raw.links.distal).map_err(|(f, r)| err(&f, r))?;
+        let gravity = raw
+            .gravity
+            .map(Vector2::from)
+            .unwrap_or_else(Vector2::zeros);
+        let default_prox =
+            convert_link("links.proximal", &raw.links.proximal).map_err(|(f, r)| err(&f, r))?;
+        let default_dist =
+            convert_link("links.distal", &raw.links.distal).map_err(|(f, r)| err(&f, r))?;
         if raw.platform.attachments.len() != raw.legs.len() {
             return Err(err(
                 "platform.attachments",
@@ -279,7 +284,9 @@ impl Scenario {
                 )
             })?;
             let proximal = match &l.proximal {
-                Some(f) => convert_link(&format!("{p}.proximal"), f).map_err(|(f, r)| err(&f, r))?,
+                Some(f) => {
+                    convert_link(&format!("{p}.proximal"), f).map_err(|(f, r)| err(&f, r))?
+                }
                 None => default_prox.clone(),
             };
             let distal = match &l.distal {
@@ -319,10 +326,11 @@ impl Scenario {
             inertia: raw.platform.inertia,
             com: Vector2::from(raw.platform.com),
         };
-        let mechanism = Mechanism::new(raw.name.clone(), legs, platform, gravity).map_err(|e| match e {
-            Error::Model { field, reason } => err(&field, reason),
-            other => other,
-        })?;
+        let mechanism =
+            Mechanism::new(raw.name.clone(), legs, platform, gravity).map_err(|e| match e {
+                Error::Model { field, reason } => err(&field, reason),
+                other => other,
+            })?;
 
         let parse_profile = |p: &str| {
             Profile::parse(p).ok_or_else(|| {
@@ -505,12 +513,7 @@ fn describe_toml_error(text: &str, e: &toml::de::Error) -> (String, String) {
             let start = span.start.min(text.len());
             let line_no = text[..start].matches('\n').count() + 1;
             let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
-            let key = line
-                .split('=')
-                .next()
-                .unwrap_or(line)
-                .trim()
-                .to_string();
+            let key = line.split('=').next().unwrap_or(line).trim().to_string();
             (key, format!("{reason} (line {line_no})"))
         }
         None => ("(document)".into(), reason),

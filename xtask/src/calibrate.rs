@@ -95,10 +95,14 @@ pub fn run(a: Args) -> Result<Outcome> {
             b.finish_and_clear();
         }
     }
-    write(&a.out.join("calibration.md"), render::markdown(&report).as_bytes())?;
+    write(
+        &a.out.join("calibration.md"),
+        render::markdown(&report).as_bytes(),
+    )?;
     write(&a.out.join("cells.csv"), &render::cells_csv(&report)?)?;
     write(&a.out.join("params.csv"), &render::params_csv(&report)?)?;
     write(&a.out.join("profiles.csv"), &render::profiles_csv(&report)?)?;
+    write(&a.out.join("timing.csv"), &render::timing_csv(&report)?)?;
     let mut outcome = Outcome::Passed;
     if let Some(primary) = report.primary() {
         for (name, text) in render::fitted_scenarios(&report, primary) {

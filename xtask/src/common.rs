@@ -59,7 +59,10 @@ pub fn resolve(args: &[String]) -> Result<Vec<PathBuf>> {
 /// Minimal glob over one directory level: `dir/pattern` with `*` and `?` in the file name.
 fn glob_paths(pattern: &str) -> Result<Vec<PathBuf>> {
     let p = Path::new(pattern);
-    let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let name = p
         .file_name()
         .and_then(|n| n.to_str())

@@ -30,6 +30,15 @@ pub fn run(a: Args) -> Result<Outcome> {
             c.scenario, c.name, c.value, c.unit, c.tolerance, c.detail
         );
     }
-    println!("{} checks, {} passed, {} failed", checks.len(), checks.len() - failed, failed);
-    Ok(if failed == 0 { Outcome::Passed } else { Outcome::Failed })
+    println!(
+        "{} checks, {} passed, {} failed",
+        checks.len(),
+        checks.len() - failed,
+        failed
+    );
+    Ok(if failed == 0 {
+        Outcome::Passed
+    } else {
+        Outcome::Failed
+    })
 }
