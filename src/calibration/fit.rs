@@ -256,13 +256,14 @@ fn starts(n: usize, seed: u64, first: [f64; N_PARAMS]) -> Vec<[f64; N_PARAMS]> {
     let mut pts = vec![[0.0; N_PARAMS]; n.max(1)];
     let m = pts.len() - 1;
     for dim in 0..N_PARAMS {
+        // One stratified permutation per dimension.
         let mut perm: Vec<usize> = (0..m).collect();
         for i in (1..m).rev() {
             let j = (rng.next_u64() % (i as u64 + 1)) as usize;
             perm.swap(i, j);
         }
-        for (k, &s) in perm.iter().enumerate() {
-            pts[k + 1][dim] = (s as f64 + rng.uniform()) / m as f64;
+        for (pt, &s) in pts[1..].iter_mut().zip(&perm) {
+            pt[dim] = (s as f64 + rng.uniform()) / m as f64;
         }
     }
     pts[0] = first;

@@ -648,24 +648,8 @@ pub fn fitted_scenarios(report: &CalibrationReport, f: &FitReport) -> Vec<(Strin
             );
             let _ = writeln!(s, "inertia_about = \"{}\"\n", d.inertia_ref[k].name());
         }
-        let (rb, rp, rot, angles, modes_v, cx, cy, ids): (
-            f64,
-            f64,
-            f64,
-            Vec<f64>,
-            Vec<i8>,
-            f64,
-            f64,
-            [ParamId; 5],
-        ) = match m {
+        let (ids, angles, modes_v): ([ParamId; 5], Vec<f64>, Vec<i8>) = match m {
             Machine::FourRrr => (
-                p.get(ParamId::BaseRadius4),
-                p.get(ParamId::PlatformRadius4),
-                p.get(ParamId::Rotation4),
-                angles4().to_vec(),
-                d.modes4.to_vec(),
-                p.get(ParamId::CentreX4),
-                p.get(ParamId::CentreY4),
                 [
                     ParamId::BaseRadius4,
                     ParamId::PlatformRadius4,
@@ -673,15 +657,10 @@ pub fn fitted_scenarios(report: &CalibrationReport, f: &FitReport) -> Vec<(Strin
                     ParamId::CentreX4,
                     ParamId::CentreY4,
                 ],
+                angles4().to_vec(),
+                d.modes4.to_vec(),
             ),
             _ => (
-                p.get(ParamId::BaseRadius3),
-                p.get(ParamId::PlatformRadius3),
-                p.get(ParamId::Rotation3),
-                angles3().to_vec(),
-                d.modes3.to_vec(),
-                p.get(ParamId::CentreX3),
-                p.get(ParamId::CentreY3),
                 [
                     ParamId::BaseRadius3,
                     ParamId::PlatformRadius3,
@@ -689,8 +668,11 @@ pub fn fitted_scenarios(report: &CalibrationReport, f: &FitReport) -> Vec<(Strin
                     ParamId::CentreX3,
                     ParamId::CentreY3,
                 ],
+                angles3().to_vec(),
+                d.modes3.to_vec(),
             ),
         };
+        let [rb, rp, rot, cx, cy] = ids.map(|id| p.get(id));
         let _ = writeln!(s, "[platform]");
         let _ = writeln!(s, "mass = {:?}", t.platform.mass);
         let _ = writeln!(s, "inertia = {:?}", t.platform.inertia);
