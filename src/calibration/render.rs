@@ -285,6 +285,11 @@ pub fn markdown(report: &CalibrationReport) -> String {
             f.id,
             if failed.is_empty() {
                 "every claim of the paper holds under the fitted model".to_string()
+            } else if f.held_out.is_some() {
+                format!(
+                    "the prediction of the held-out cells does not reproduce: {} (the guide cannot be chosen without them; see the guide table)",
+                    failed.join("; ")
+                )
             } else {
                 format!(
                     "no physically sensible parameters found reproduce: {}",
