@@ -17,6 +17,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod agreement;
+pub mod calibration;
 pub mod collision;
 pub mod data;
 pub mod dynamics;
