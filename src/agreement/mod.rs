@@ -2,6 +2,20 @@
 //! and turns each comparison into a [`Check`] with a value, a tolerance and a verdict.
 
 pub mod analytic;
+pub mod paper;
+pub mod reference;
+
+/// What a check's verdict means for the run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CheckKind {
+    /// The harness's own agreement (analytic self-checks, simulation vs analytic model,
+    /// collision queries vs analytic distances): a failure means the model or an engine is
+    /// wrong, and `validate` exits non-zero.
+    Agreement,
+    /// A finding about the paper (does this run reproduce one of its claims?): reported plainly
+    /// as holds / does not hold, never a reason for `validate` to fail.
+    Finding,
+}
 
 /// How a check's value is judged against its tolerance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,6 +45,9 @@ pub struct Check {
     pub unit: String,
     /// One line on where and why, shown with the verdict.
     pub detail: String,
+    /// Whether the verdict decides the run ([`CheckKind::Agreement`], the default of every
+    /// constructor) or only reports a finding about the paper ([`CheckKind::Finding`]).
+    pub kind: CheckKind,
 }
 
 impl Check {
@@ -51,6 +68,7 @@ impl Check {
             comparison: Comparison::AtMost,
             unit: unit.into(),
             detail: detail.into(),
+            kind: CheckKind::Agreement,
         }
     }
 
@@ -86,6 +104,35 @@ impl Check {
                 "",
                 detail,
             )
+        }
+    }
+
+    /// The same check as a [`CheckKind::Finding`]: reported, but never failing the run.
+    pub fn finding(self) -> Self {
+        Check {
+            kind: CheckKind::Finding,
+            ..self
+        }
+    }
+
+    /// Whether the verdict counts for the run's exit code (an agreement check).
+    pub fn decides(&self) -> bool {
+        self.kind == CheckKind::Agreement
+    }
+
+    /// Whether the check counts against the run: an agreement check that did not pass.
+    pub fn fails_run(&self) -> bool {
+        self.decides() && !self.passed()
+    }
+
+    /// The verdict as printed: `PASS`/`FAIL` for agreement checks, `HOLDS`/`DIFFERS` for
+    /// findings about the paper.
+    pub fn verdict(&self) -> &'static str {
+        match (self.kind, self.passed()) {
+            (CheckKind::Agreement, true) => "PASS",
+            (CheckKind::Agreement, false) => "FAIL",
+            (CheckKind::Finding, true) => "HOLDS",
+            (CheckKind::Finding, false) => "DIFFERS",
         }
     }
 

@@ -15,9 +15,11 @@ use std::path::{Path, PathBuf};
 
 pub mod collision;
 pub mod simulation;
+pub mod test_override;
 
 pub use collision::CollisionSpec;
 pub use simulation::SimulationSpec;
+pub use test_override::TestOverride;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -40,6 +42,8 @@ struct FileScenario {
     simulation: Option<simulation::FileSimulation>,
     #[serde(default)]
     collision: Option<collision::FileCollision>,
+    #[serde(default)]
+    test_override: Option<test_override::FileTestOverride>,
 }
 
 #[derive(Deserialize)]
@@ -233,6 +237,9 @@ pub struct Scenario {
     pub simulation: SimulationSpec,
     /// Collision geometry and sweep (`[collision]`, defaults when absent).
     pub collision: CollisionSpec,
+    /// Test-only deliberate errors in the analytic model under comparison (`[test_override]`,
+    /// none when absent). See [`TestOverride`].
+    pub test_override: TestOverride,
 }
 
 impl Scenario {
@@ -435,9 +442,16 @@ impl Scenario {
             .resolve(&mechanism)
             .map_err(|(f, r)| err(&format!("collision.{f}"), r))?;
 
+        let test_override = raw
+            .test_override
+            .unwrap_or_default()
+            .resolve()
+            .map_err(|(f, r)| err(&format!("test_override.{f}"), r))?;
+
         Ok(Scenario {
             simulation,
             collision,
+            test_override,
             path: path.to_path_buf(),
             name: raw.name,
             description: raw.description,
@@ -462,6 +476,13 @@ impl Scenario {
             }
         }
         cells
+    }
+
+    /// The analytic model that is compared against a reference (the simulated plant): the
+    /// mechanism at `delta` with the scenario's test-only overrides applied (see
+    /// [`TestOverride`]); identical to [`Scenario::mechanism_at`] in every real scenario.
+    pub fn analytic_model_at(&self, delta: Option<f64>) -> Result<Mechanism, Error> {
+        Ok(self.test_override.apply(&self.mechanism_at(delta)?))
     }
 
     /// The mechanism with every guide at offset `delta` (or as written for `None`).
