@@ -7,10 +7,10 @@
 //! Layers, each importing only those before it:
 //! 1. the analytic model — [`mechanism`], [`data`], [`kinematics`] (eq. 1–12), [`dynamics`]
 //!    (eq. 13), [`lagrange`] (an independent second formulation), [`trajectory`], [`energy`]
-//!    (eq. 14–16), [`sweep`] — and the [`scenario`] loader;
+//!    (eq. 14–16), [`sweep`], [`optimum`] (energy-optimal φ, δ) — and the [`scenario`] loader;
 //! 2. engine adapters (Rapier simulation, parry collisions);
 //! 3. agreement (compares plain results);
-//! 4. report (renders);
+//! 4. [`report`] (renders; [`report::validate`] is the `validate` command);
 //! 5. `xtask` (the command line).
 
 // Checks are written `!(x >= bound)` on purpose: a NaN fails them.
@@ -25,6 +25,8 @@ pub mod error;
 pub mod kinematics;
 pub mod lagrange;
 pub mod mechanism;
+pub mod optimum;
+pub mod report;
 pub mod scenario;
 pub mod simulation;
 pub mod sweep;

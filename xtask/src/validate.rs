@@ -1,9 +1,13 @@
-//! `cargo xtask validate`: every check on the bundled (or named) scenarios.
+//! `cargo xtask validate`: every check on the bundled (or named) scenarios, and the report.
 
 use crate::common::{self, Outcome};
 use anyhow::Result;
-use pkm_harness::agreement::{self, Check};
-use pkm_harness::sweep;
+use indicatif::{ProgressBar, ProgressStyle};
+use pkm_harness::agreement::Check;
+use pkm_harness::report::{self, Progress, Silent, ValidateOptions};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::Mutex;
 
 /// Arguments of `validate`.
 #[derive(clap::Args)]
@@ -11,15 +15,25 @@ pub struct Args {
     /// Scenario files, bundled names or globs (default: every scenarios/*.toml).
     #[arg(long = "scenario")]
     scenarios: Vec<String>,
-    /// Print only failing checks and the summary line.
+    /// Folder the report is written to (README.md, SVG figures, CSV data).
+    #[arg(long, default_value = "reports")]
+    out: PathBuf,
+    /// The paper's Table 2 (CSV: manipulator,phi_deg,delta_m,energy_j).
+    #[arg(long, default_value = "data/paper_table2.csv")]
+    paper_table: PathBuf,
+    /// Heavier settings: the optimum search on the full path with a finer grid (a few minutes).
+    #[arg(long)]
+    full: bool,
+    /// Print only failing checks and the summary (also when stdout is not a terminal); no
+    /// progress bars.
     #[arg(long)]
     quiet: bool,
 }
 
 fn line(c: &Check) -> String {
     format!(
-        "{}  {:<10} {:<44} {:>11.3e} {:<6} tol {:>8.1e}  {}",
-        if c.passed() { "PASS" } else { "FAIL" },
+        "{:<7} {:<10} {:<62} {:>11.3e} {:<6} tol {:>8.1e}  {}",
+        c.verdict(),
         c.scenario,
         c.name,
         c.value,
@@ -29,36 +43,83 @@ fn line(c: &Check) -> String {
     )
 }
 
-/// Runs the checks and prints one line per check.
+/// Progress bars on stderr, one per stage.
+struct Bars(Mutex<Option<ProgressBar>>);
+
+impl Progress for Bars {
+    fn begin(&self, stage: &str, total: u64) {
+        let bar = ProgressBar::new(total);
+        if let Ok(style) =
+            ProgressStyle::with_template("{prefix:>16} [{bar:40}] {pos}/{len} {elapsed_precise}")
+        {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar.set_prefix(stage.to_string());
+        if let Ok(mut b) = self.0.lock() {
+            *b = Some(bar);
+        }
+    }
+    fn advance(&self, n: u64) {
+        if let Ok(b) = self.0.lock() {
+            if let Some(b) = b.as_ref() {
+                b.inc(n);
+            }
+        }
+    }
+    fn end(&self) {
+        if let Ok(mut b) = self.0.lock() {
+            if let Some(b) = b.take() {
+                b.finish_and_clear();
+            }
+        }
+    }
+}
+
+/// Runs everything, prints one line per check, writes the report.
 pub fn run(a: Args) -> Result<Outcome> {
-    let scenarios = common::load(&a.scenarios)?;
-    let mut per_scenario: Vec<Vec<_>> = scenarios.iter().map(|_| Vec::new()).collect();
-    for (k, cell, result) in sweep::run_each(&scenarios) {
-        per_scenario[k].push((cell, result));
-    }
-    let mut checks = Vec::new();
-    for (sc, cells) in scenarios.iter().zip(&per_scenario) {
-        checks.extend(agreement::analytic::checks(sc, cells));
-    }
-    let failed = checks.iter().filter(|c| !c.passed()).count();
+    let quiet = a.quiet || !std::io::stdout().is_terminal();
+    let opts = ValidateOptions {
+        scenarios: common::resolve(&a.scenarios)?,
+        out: a.out,
+        paper_table: a.paper_table,
+        full: a.full,
+        write: true,
+    };
+    let t0 = std::time::Instant::now();
+    let bars = Bars(Mutex::new(None));
+    let progress: &dyn Progress = if quiet { &Silent } else { &bars };
+    let v = report::validate(&opts, progress)?;
+    let secs = t0.elapsed().as_secs_f64();
+    let checks = v.report.checks();
+    let failed: Vec<&&Check> = checks.iter().filter(|c| c.fails_run()).collect();
+    let agreement = checks.iter().filter(|c| c.decides()).count();
+    let findings: Vec<&&Check> = checks.iter().filter(|c| !c.decides()).collect();
     for c in &checks {
-        if !a.quiet || !c.passed() {
+        if !quiet || c.fails_run() {
             println!("{}", line(c));
         }
     }
     println!(
-        "{} checks, {} passed, {} failed",
-        checks.len(),
-        checks.len() - failed,
-        failed
+        "{} agreement checks, {} passed, {} failed; paper findings: {} hold, {} differ (findings do not fail the run)",
+        agreement,
+        agreement - failed.len(),
+        failed.len(),
+        findings.iter().filter(|c| c.passed()).count(),
+        findings.iter().filter(|c| !c.passed()).count(),
     );
-    if failed > 0 {
+    println!(
+        "report: {} ({} files) in {secs:.1} s on {} threads",
+        opts.out.join(report::README).display(),
+        v.written.len(),
+        rayon::current_num_threads()
+    );
+    if !failed.is_empty() {
         println!("failing checks:");
-        for c in checks.iter().filter(|c| !c.passed()) {
+        for c in &failed {
             println!("  {}", line(c));
         }
     }
-    Ok(if failed == 0 {
+    Ok(if failed.is_empty() {
         Outcome::Passed
     } else {
         Outcome::Failed
