@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Most raster lines of the coarse path the search runs on.
-pub const COARSE_LINES: usize = 20;
+pub const COARSE_LINES: usize = 10;
 
 /// A predicate on `(φ [rad], δ [m])`: whether the pose range is admissible beyond reachability
 /// and singularity (e.g. collision-free). [`always`] admits everything.
@@ -316,7 +316,7 @@ pub fn search(
                 vec![step_in(phi_b, 0.5 * h, space.phi.0, space.phi.1), d0],
                 vec![phi_b, step_in(d0, 0.5 * hd, dlo, dhi)],
             ];
-            let tol = 1e-9 * best_e.abs().max(1e-300);
+            let tol = 1e-6 * best_e.abs().max(1e-300);
             let nm = NelderMead::new(simplex)
                 .with_sd_tolerance(tol)
                 .map_err(argmin_err)?;

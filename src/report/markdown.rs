@@ -33,7 +33,13 @@ pub fn sig(v: f64, digits: usize) -> String {
             s
         }
     } else {
-        format!("{v:.prec$e}", prec = digits.saturating_sub(1).min(3))
+        let s = format!("{v:.prec$e}", prec = digits.saturating_sub(1).min(3));
+        match s.split_once('e') {
+            Some((m, e)) if m.contains('.') => {
+                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+            }
+            _ => s,
+        }
     }
 }
 
@@ -240,6 +246,8 @@ mod tests {
         assert_eq!(num(1.0), "1");
         assert_eq!(num(-2.5), "-2.5");
         assert_eq!(num(3.412e-15), "3.412e-15");
+        assert_eq!(num(1e-9), "1e-9");
+        assert_eq!(num(8.0e-4), "8e-4");
         assert_eq!(num(f64::NAN), "—");
         assert_eq!(num(123456.0), "123456");
     }

@@ -151,6 +151,9 @@ fn svg(title: &str, draw: impl FnOnce(&Area) -> DrawResult) -> Result<String, Er
     Ok(buf)
 }
 
+/// Width of the legend panel right of a line chart (px).
+const LEGEND_WIDTH: i32 = 230;
+
 fn draw_lines(
     area: &Area,
     title: &str,
@@ -160,7 +163,14 @@ fn draw_lines(
     x_range: (f64, f64),
 ) -> DrawResult {
     let (y0, y1) = range(lines.iter().flat_map(|l| l.points()).map(|p| p.1), 0.05);
-    let mut chart = ChartBuilder::on(area)
+    let (w, _) = area.dim_in_pixel();
+    let labelled = lines.iter().any(|l| !l.label.is_empty());
+    let (plot, legend) = area.split_horizontally(if labelled {
+        w as i32 - LEGEND_WIDTH
+    } else {
+        w as i32
+    });
+    let mut chart = ChartBuilder::on(&plot)
         .caption(title, (FONT, 20))
         .margin(12)
         .x_label_area_size(44)
@@ -174,31 +184,35 @@ fn draw_lines(
         .axis_desc_style((FONT, 15))
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
-        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(WHITE)
         .draw()?;
     for (k, l) in lines.iter().enumerate() {
         let c = palette(l.colour.unwrap_or(k));
         let pts = l.points();
         if l.markers {
-            chart
-                .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled())))?
-                .label(l.label.as_str())
-                .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
+            chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled())))?;
         } else {
-            chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
-                .label(l.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            chart.draw_series(LineSeries::new(pts, c.stroke_width(2)))?;
         }
     }
-    if lines.iter().any(|l| !l.label.is_empty()) {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT, 13))
-            .draw()?;
+    if labelled {
+        // The legend beside the plot, never over the data.
+        let top = if title.is_empty() { 16 } else { 44 };
+        for (k, l) in lines.iter().enumerate() {
+            let c = palette(l.colour.unwrap_or(k));
+            let y = top + 20 * k as i32;
+            if l.markers {
+                legend.draw(&Circle::new((18, y), 4, c.filled()))?;
+            } else {
+                legend.draw(&PathElement::new(vec![(6, y), (30, y)], c.stroke_width(2)))?;
+            }
+            legend.draw(&Text::new(
+                l.label.clone(),
+                (38, y - 6),
+                (FONT, 13).into_font().color(&BLACK),
+            ))?;
+        }
     }
     Ok(())
 }

@@ -43,8 +43,8 @@ fn line(c: &Check) -> String {
     )
 }
 
-/// Progress bars on stderr, one per stage.
-struct Bars(Mutex<Option<ProgressBar>>);
+/// Progress bars on stderr, one per stage, each closed with its duration.
+struct Bars(Mutex<Option<(ProgressBar, String, std::time::Instant)>>);
 
 impl Progress for Bars {
     fn begin(&self, stage: &str, total: u64) {
@@ -56,20 +56,21 @@ impl Progress for Bars {
         }
         bar.set_prefix(stage.to_string());
         if let Ok(mut b) = self.0.lock() {
-            *b = Some(bar);
+            *b = Some((bar, stage.to_string(), std::time::Instant::now()));
         }
     }
     fn advance(&self, n: u64) {
         if let Ok(b) = self.0.lock() {
-            if let Some(b) = b.as_ref() {
+            if let Some((b, _, _)) = b.as_ref() {
                 b.inc(n);
             }
         }
     }
     fn end(&self) {
         if let Ok(mut b) = self.0.lock() {
-            if let Some(b) = b.take() {
+            if let Some((b, stage, t0)) = b.take() {
                 b.finish_and_clear();
+                eprintln!("{stage:>16}: {:.1} s", t0.elapsed().as_secs_f64());
             }
         }
     }

@@ -1,0 +1,400 @@
+//! `validate` end to end on small scenarios, in-process into temporary folders: verdicts, the
+//! failure path (a test-only wrong mass), report files, determinism (runs and thread counts),
+//! and bad input. Plus the paper comparison and the optimum search on hand-checkable cases.
+
+use pkm_harness::agreement::paper::{self, EnergyTable, TableCell};
+use pkm_harness::agreement::{reference, CheckKind};
+use pkm_harness::energy::{Accounting, EnergyTotals};
+use pkm_harness::optimum::{self, SearchSpace, Settings};
+use pkm_harness::report::{self, Silent, ValidateOptions};
+use pkm_harness::scenario::Scenario;
+use pkm_harness::sweep::{Cell, CellResult};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn data(name: &str) -> PathBuf {
+    root().join("tests/data").join(name)
+}
+
+fn opts(scenarios: &[&str], out: &Path) -> ValidateOptions {
+    ValidateOptions {
+        scenarios: scenarios.iter().map(|s| data(&format!("{s}.toml"))).collect(),
+        out: out.to_path_buf(),
+        paper_table: root().join("data/paper_table2.csv"),
+        full: false,
+        write: true,
+    }
+}
+
+/// Every file under `dir`, relative path → bytes, sorted.
+fn tree(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    fn walk(base: &Path, d: &Path, out: &mut Vec<(String, Vec<u8>)>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(base, &p, out);
+            } else {
+                let rel = p.strip_prefix(base).unwrap().to_string_lossy().replace('\\', "/");
+                out.push((rel, std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    let mut v = Vec::new();
+    walk(dir, dir, &mut v);
+    v.sort();
+    v
+}
+
+#[test]
+fn small_suite_passes_and_writes_every_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = report::validate(&opts(&["small", "small_4rrr"], dir.path()), &Silent).unwrap();
+    let checks = v.report.checks();
+    let agreement: Vec<_> = checks.iter().filter(|c| c.kind == CheckKind::Agreement).collect();
+    assert!(agreement.len() >= 12, "{} agreement checks", agreement.len());
+    for c in &agreement {
+        assert!(c.passed(), "{} {}: {} ({})", c.scenario, c.name, c.value, c.detail);
+    }
+    assert!(v.passed());
+    // The torque check is there, per scenario.
+    for s in ["small", "small_4rrr"] {
+        assert!(checks
+            .iter()
+            .any(|c| c.scenario == s && c.name == reference::TORQUE_CHECK));
+    }
+    // All four of the paper's claims are evaluated (3RRR and 4RRR at 0°, 30°, 60°; no
+    // (P)RRR+2RRR: the claim about it is not evaluated, the others are) and are findings.
+    let findings: Vec<_> = checks.iter().filter(|c| c.kind == CheckKind::Finding).collect();
+    assert_eq!(findings.len(), 3, "{findings:?}");
+    assert!(findings.iter().all(|c| c.scenario == "paper"));
+
+    let files = tree(dir.path());
+    let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+    for s in ["small", "small_4rrr"] {
+        for f in [
+            "sweep.csv",
+            "energy_map_phi0.svg",
+            "energy_map_phi0.csv",
+            "energy_map_phi30.svg",
+            "energy_map_phi60.svg",
+            "energy_map_phi60.csv",
+            "energy_vs_y.svg",
+            "energy_vs_y.csv",
+        ] {
+            let p = format!("{s}/{f}");
+            assert!(names.contains(&p.as_str()), "missing {p} in {names:?}");
+        }
+    }
+    for p in [
+        "README.md",
+        "paper/table2_comparison.csv",
+        "paper/table2_curves.csv",
+        "paper/table2_curves.svg",
+        "paper/table2_curves_normalised.svg",
+        "optimum/optimum.csv",
+    ] {
+        assert!(names.contains(&p), "missing {p} in {names:?}");
+    }
+    // No staging or temporary file is left, every file listed in the report is written, and
+    // the README links each of them.
+    assert!(names.iter().all(|n| !n.contains(".staging") && !n.contains(".tmp-")));
+    assert_eq!(names.len(), v.report.files().len() + 1);
+    let readme = String::from_utf8(std::fs::read(dir.path().join("README.md")).unwrap()).unwrap();
+    for f in v.report.files() {
+        assert!(readme.contains(&format!("({})", f.path)), "README does not link {}", f.path);
+    }
+    assert!(readme.contains("| scenario | check | kind | value | tolerance | verdict |"));
+    assert!(readme.contains("**Verdict: PASS.**"));
+    assert!(readme.contains("## Assumptions"));
+    // Never a NaN; SVGs carry readable text.
+    for (n, b) in &files {
+        let t = String::from_utf8_lossy(b);
+        assert!(!t.contains("NaN") && !t.contains("inf,"), "{n} has a NaN or inf");
+    }
+    let svg = String::from_utf8_lossy(
+        &files.iter().find(|(n, _)| n == "small/energy_vs_y.svg").unwrap().1,
+    )
+    .to_string();
+    assert!(svg.contains("<text") && svg.contains("energy per raster line against y"));
+}
+
+#[test]
+fn wrong_mass_fails_with_the_torque_check_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = report::validate(&opts(&["small", "small_wrong_mass"], dir.path()), &Silent).unwrap();
+    assert!(!v.passed());
+    let failures = v.report.failures();
+    assert_eq!(failures.len(), 1, "{failures:?}");
+    let f = failures[0];
+    assert_eq!(f.scenario, "small_wrong_mass");
+    assert_eq!(f.name, reference::TORQUE_CHECK);
+    // Without gravity the torques are linear in the masses and inertias: scaling all of them by
+    // 1.1 makes every torque 1.1 times the reference, a relative error of exactly 0.1.
+    assert!((f.value - 0.1).abs() < 1e-9, "error {}", f.value);
+    // The report says so, and is written in full.
+    let readme = std::fs::read_to_string(dir.path().join("README.md")).unwrap();
+    assert!(readme.contains("**Verdict: FAIL.**"));
+    assert!(readme.contains("Failing checks:"));
+    assert!(readme.contains(reference::TORQUE_CHECK));
+    assert!(readme.contains("TEST OVERRIDE"));
+}
+
+#[test]
+fn two_runs_and_thread_counts_give_identical_reports() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let o = opts(&["small", "small_4rrr"], a.path());
+    report::validate(&o, &Silent).unwrap();
+    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    one_thread
+        .install(|| report::validate(&opts(&["small", "small_4rrr"], b.path()), &Silent))
+        .unwrap();
+    let (ta, tb) = (tree(a.path()), tree(b.path()));
+    assert_eq!(
+        ta.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        tb.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    for ((n, x), (_, y)) in ta.iter().zip(&tb) {
+        if n == "README.md" {
+            let (x, y) = (String::from_utf8_lossy(x), String::from_utf8_lossy(y));
+            assert_eq!(report::strip_volatile(&x), report::strip_volatile(&y));
+            // Exactly one timestamp and one revision line, and nothing else is volatile.
+            for t in [&x, &y] {
+                assert_eq!(t.lines().filter(|l| l.starts_with(report::TIMESTAMP_PREFIX)).count(), 1);
+                assert_eq!(t.lines().filter(|l| l.starts_with(report::REVISION_PREFIX)).count(), 1);
+                assert_eq!(report::strip_volatile(t).lines().count() + 2, t.lines().count());
+            }
+        } else {
+            assert!(x == y, "{n} differs between the runs");
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Unparseable scenario.
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\n[platform\n").unwrap();
+    let out = tmp.path().join("out1");
+    let mut o = opts(&["small"], &out);
+    o.scenarios.push(bad.clone());
+    let e = report::validate(&o, &Silent).unwrap_err().to_string();
+    assert!(e.contains("bad.toml"), "{e}");
+    assert!(!out.exists());
+    // A missing scenario file.
+    let mut o = opts(&["small"], &out);
+    o.scenarios = vec![tmp.path().join("nope.toml")];
+    assert!(report::validate(&o, &Silent).unwrap_err().to_string().contains("nope.toml"));
+    assert!(!out.exists());
+    // An output folder that cannot be created (a file is in the way).
+    let blocker = tmp.path().join("file");
+    std::fs::write(&blocker, "x").unwrap();
+    let o = opts(&["small"], &blocker.join("reports"));
+    let e = report::validate(&o, &Silent).unwrap_err().to_string();
+    assert!(e.contains("file"), "{e}");
+    assert_eq!(std::fs::read(&blocker).unwrap(), b"x");
+    // A malformed paper table.
+    let table = tmp.path().join("t.csv");
+    std::fs::write(&table, "manipulator,phi_deg,delta_m,energy_j\n3rrr,0,,abc\n").unwrap();
+    let mut o = opts(&["small"], &out);
+    o.paper_table = table;
+    let e = report::validate(&o, &Silent).unwrap_err().to_string();
+    assert!(e.contains("t.csv:2") && e.contains("energy_j"), "{e}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn duplicate_scenario_names_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let e = report::validate(&opts(&["small", "small"], &out), &Silent)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("two scenarios are named `small`"), "{e}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_failed_write_leaves_the_folder_as_it_was() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let mut o = opts(&["small"], &out);
+    o.write = false;
+    let v = report::validate(&o, &Silent).unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("README.md"), "old").unwrap();
+    // A directory where a file must go makes the write fail half-way through staging.
+    std::fs::create_dir_all(out.join("small")).unwrap();
+    std::fs::write(out.join("small/sweep.csv"), "old").unwrap();
+    let mut r = v.report.clone();
+    r.sections[0].subsections[0].files.push(report::ReportFile {
+        path: "small/sweep.csv/oops".into(),
+        kind: report::FileKind::Data,
+        caption: String::new(),
+        bytes: vec![],
+    });
+    assert!(r.write(&out).is_err());
+    assert_eq!(std::fs::read_to_string(out.join("README.md")).unwrap(), "old");
+    assert_eq!(std::fs::read_to_string(out.join("small/sweep.csv")).unwrap(), "old");
+    let left: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(left.len(), 2, "{left:?}");
+}
+
+fn paper_table() -> EnergyTable {
+    EnergyTable::load_csv(&root().join("data/paper_table2.csv")).unwrap()
+}
+
+#[test]
+fn paper_claims_hold_on_the_papers_own_table() {
+    // The paper states its claims from its own Table 2: all four must hold on it.
+    let t = paper_table();
+    assert_eq!(t.cells.len(), 72);
+    let claims = paper::claims(&t);
+    assert_eq!(claims.len(), 4);
+    for c in &claims {
+        let ch = c.outcome.as_ref().unwrap_or_else(|e| panic!("{}: {e}", c.id));
+        assert!(ch.passed(), "{}: {} ({})", c.id, ch.value, ch.detail);
+        assert_eq!(ch.kind, CheckKind::Finding);
+    }
+    // By hand from the table: the 4RRR's worst ratio over 45°..90° is at 45°: 6.8001 / 7.3586.
+    let c2 = claims[1].outcome.as_ref().unwrap();
+    assert!((c2.value - 6.8001 / 7.3586).abs() < 1e-12, "{}", c2.value);
+    // The (P)RRR+2RRR's best δ is −0.3 m, its mean over the nine angles 4.9600 J; the best other
+    // machine on average is the 4RRR (7.5888 J, the 3RRR's is 7.6796 J).
+    let c3 = claims[2].outcome.as_ref().unwrap();
+    let prrr: f64 = [5.9071, 5.3671, 5.1643, 5.0673, 4.9506, 4.7931, 4.6524, 4.4773, 4.2605]
+        .iter()
+        .sum::<f64>()
+        / 9.0;
+    let r3: f64 = [10.5084, 9.1563, 8.3892, 7.9016, 7.3586, 6.8856, 6.5774, 6.2801, 6.0596]
+        .iter()
+        .sum::<f64>()
+        / 9.0;
+    let r4: f64 = [12.8310, 10.7623, 9.2790, 8.1413, 6.8001, 5.7278, 5.1493, 4.7416, 4.8667]
+        .iter()
+        .sum::<f64>()
+        / 9.0;
+    assert!(r4 < r3);
+    assert!((c3.value - prrr / r4).abs() < 1e-12, "{} vs {}", c3.value, prrr / r4);
+    assert!(c3.detail.contains("4rrr"), "{}", c3.detail);
+}
+
+#[test]
+fn paper_claims_can_fail() {
+    // The 4RRR raised above the 3RRR at 60°, the 3RRR rising from 80° to 90°.
+    let mut t = paper_table();
+    for c in &mut t.cells {
+        if c.manipulator == "4rrr" && c.phi_deg == 60.0 {
+            c.energy = 7.0;
+        }
+        if c.manipulator == "3rrr" && c.phi_deg == 90.0 {
+            c.energy = 6.5;
+        }
+    }
+    let claims = paper::claims(&t);
+    let c1 = claims[0].outcome.as_ref().unwrap();
+    assert!(!c1.passed() && c1.value == 1.0, "{c1:?}");
+    let c2 = claims[1].outcome.as_ref().unwrap();
+    assert!(!c2.passed());
+    assert!((c2.value - 7.0 / 6.8856).abs() < 1e-12);
+    // One architecture only: the optimal-φ claim cannot be evaluated (not a silent pass).
+    let only3 = EnergyTable {
+        cells: t.cells.iter().filter(|c| c.manipulator == "3rrr").cloned().collect(),
+    };
+    assert!(paper::claims(&only3)[3].outcome.is_err());
+}
+
+fn fake_results(t: &EnergyTable, scale: [f64; 4]) -> Vec<CellResult> {
+    t.cells
+        .iter()
+        .map(|c: &TableCell| CellResult {
+            scenario: c.manipulator.clone(),
+            paper_column: Some(c.manipulator.clone()),
+            cell: Cell {
+                phi: c.phi_deg.to_radians(),
+                delta: c.delta,
+            },
+            totals: EnergyTotals {
+                energy: scale.map(|s| s * c.energy),
+                positive_work: vec![],
+                peak_torque: vec![],
+                peak_guide_force: vec![],
+                kinetic: (0.0, 0.0),
+                potential: (0.0, 0.0),
+                min_leg_measure: 1.0,
+                min_parallel_measure: 1.0,
+                samples: 1,
+            },
+        })
+        .collect()
+}
+
+#[test]
+fn a_run_that_is_the_paper_times_a_constant_matches_its_pattern_exactly() {
+    // Absolute = 2 × paper, no_regeneration = 0.5 × paper, shared_bus = 0.4 × paper; net is
+    // round-off (1e-12 of the gross flow) and must be left out, not compared.
+    let t = paper_table();
+    let res = fake_results(&t, [1e-12, 2.0, 0.5, 0.4]);
+    let cmp = paper::compare(&t, &res, Accounting::NoRegeneration);
+    assert_eq!(cmp.cells.len(), 72);
+    assert_eq!(cmp.unmatched, 0);
+    let net = cmp.fit(Accounting::Net);
+    assert_eq!(net.cells, 0);
+    assert!(net.spearman.is_none());
+    for (a, k) in [
+        (Accounting::Absolute, 2.0),
+        (Accounting::NoRegeneration, 0.5),
+        (Accounting::SharedBus, 0.4),
+    ] {
+        let f = cmp.fit(a);
+        assert_eq!(f.cells, 72);
+        assert!((f.spearman.unwrap() - 1.0).abs() < 1e-12);
+        assert!((f.median_ratio.unwrap() - k).abs() < 1e-12);
+        assert!(f.rms_log_normalised.unwrap() < 1e-12);
+        assert_eq!((f.claims_held, f.claims_evaluated), (4, 4));
+    }
+    assert!(cmp.checks().iter().all(|c| c.passed() && c.kind == CheckKind::Finding));
+    // A reversed pattern has rank correlation −1.
+    let rev = paper::spearman(&[1.0, 2.0, 3.0, 4.0], &[8.0, 6.0, 4.0, 2.0]).unwrap();
+    assert!((rev + 1.0).abs() < 1e-12);
+    // With ties (averaged ranks): x = 1,2,2,3 → ranks 1, 2.5, 2.5, 4 against 1..4: ρ = 4.5/√22.5.
+    let tie = paper::spearman(&[1.0, 2.0, 2.0, 3.0], &[1.0, 2.0, 3.0, 4.0]).unwrap();
+    assert!((tie - 4.5 / (4.5f64 * 5.0).sqrt()).abs() < 1e-12, "{tie}");
+    assert!(paper::spearman(&[1.0, 1.0], &[1.0, 2.0]).is_none());
+}
+
+#[test]
+fn optimum_search_beats_a_dense_scan_and_honours_the_predicate() {
+    let sc = Scenario::from_file(data("small.toml")).unwrap();
+    let acc = Accounting::NoRegeneration;
+    let space = SearchSpace {
+        name: "test".into(),
+        phi: (-std::f64::consts::PI, std::f64::consts::PI),
+        delta: None,
+    };
+    let o = optimum::search(&sc, acc, &space, &Settings::default(), &optimum::always).unwrap();
+    // An independent dense scan every 0.5° on the same path.
+    let (spec, _) = optimum::coarse_trajectory(&sc.trajectory);
+    let scan: Vec<(f64, f64)> = (0..=720)
+        .filter_map(|k| {
+            let p = (-180.0 + 0.5 * k as f64).to_radians();
+            optimum::energy_at(&sc, &spec, acc, &optimum::always, p, None).map(|e| (p, e))
+        })
+        .collect();
+    let best = scan.iter().cloned().fold((0.0, f64::INFINITY), |m, v| if v.1 < m.1 { v } else { m });
+    assert!(o.energy_search <= best.1 * (1.0 + 1e-9), "{} > {}", o.energy_search, best.1);
+    assert!((o.phi - best.0).abs() < 1f64.to_radians(), "{} vs {}", o.phi, best.0);
+    assert_eq!(o.method, "Brent");
+    // The small raster is its own coarse path: the full-path energy is the searched one.
+    assert!((o.energy_full - o.energy_search).abs() <= 1e-12 * o.energy_full);
+    // The admissibility hook (the future collision-free range): exclude the half-turn holding
+    // the unconstrained optimum; the constrained one lies in the other half and costs more.
+    let side = if best.0 > 0.0 { -1.0 } else { 1.0 };
+    let pred = move |phi: f64, _d: Option<f64>| phi * side >= 0.0;
+    let o2 = optimum::search(&sc, acc, &space, &Settings::default(), &pred).unwrap();
+    assert!(o2.phi * side >= 0.0, "{}", o2.phi);
+    assert!(o2.energy_search >= o.energy_search);
+}
