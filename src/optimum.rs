@@ -245,7 +245,10 @@ pub fn search(
     };
     let phis = grid(space.phi.0, space.phi.1, settings.phi_step);
     let deltas: Vec<Option<f64>> = match space.delta {
-        Some((a, b)) => grid(a, b, settings.delta_step).into_iter().map(Some).collect(),
+        Some((a, b)) => grid(a, b, settings.delta_step)
+            .into_iter()
+            .map(Some)
+            .collect(),
         None => vec![None],
     };
     let points: Vec<(f64, Option<f64>)> = phis
@@ -329,7 +332,13 @@ pub fn search(
                 .get_best_param()
                 .cloned()
                 .unwrap_or_else(|| vec![phi_b, d0]);
-            (p[0], Some(p[1]), st.get_best_cost(), st.get_iter(), "Nelder-Mead")
+            (
+                p[0],
+                Some(p[1]),
+                st.get_best_cost(),
+                st.get_iter(),
+                "Nelder-Mead",
+            )
         }
     };
     // Never worse than the grid (a minimiser may stop on a worse point of its bracket).

@@ -21,7 +21,10 @@ fn data(name: &str) -> PathBuf {
 
 fn opts(scenarios: &[&str], out: &Path) -> ValidateOptions {
     ValidateOptions {
-        scenarios: scenarios.iter().map(|s| data(&format!("{s}.toml"))).collect(),
+        scenarios: scenarios
+            .iter()
+            .map(|s| data(&format!("{s}.toml")))
+            .collect(),
         out: out.to_path_buf(),
         paper_table: root().join("data/paper_table2.csv"),
         full: false,
@@ -37,7 +40,11 @@ fn tree(dir: &Path) -> Vec<(String, Vec<u8>)> {
             if p.is_dir() {
                 walk(base, &p, out);
             } else {
-                let rel = p.strip_prefix(base).unwrap().to_string_lossy().replace('\\', "/");
+                let rel = p
+                    .strip_prefix(base)
+                    .unwrap()
+                    .to_string_lossy()
+                    .replace('\\', "/");
                 out.push((rel, std::fs::read(&p).unwrap()));
             }
         }
@@ -53,10 +60,24 @@ fn small_suite_passes_and_writes_every_file() {
     let dir = tempfile::tempdir().unwrap();
     let v = report::validate(&opts(&["small", "small_4rrr"], dir.path()), &Silent).unwrap();
     let checks = v.report.checks();
-    let agreement: Vec<_> = checks.iter().filter(|c| c.kind == CheckKind::Agreement).collect();
-    assert!(agreement.len() >= 12, "{} agreement checks", agreement.len());
+    let agreement: Vec<_> = checks
+        .iter()
+        .filter(|c| c.kind == CheckKind::Agreement)
+        .collect();
+    assert!(
+        agreement.len() >= 12,
+        "{} agreement checks",
+        agreement.len()
+    );
     for c in &agreement {
-        assert!(c.passed(), "{} {}: {} ({})", c.scenario, c.name, c.value, c.detail);
+        assert!(
+            c.passed(),
+            "{} {}: {} ({})",
+            c.scenario,
+            c.name,
+            c.value,
+            c.detail
+        );
     }
     assert!(v.passed());
     // The torque check is there, per scenario.
@@ -67,7 +88,10 @@ fn small_suite_passes_and_writes_every_file() {
     }
     // All four of the paper's claims are evaluated (3RRR and 4RRR at 0°, 30°, 60°; no
     // (P)RRR+2RRR: the claim about it is not evaluated, the others are) and are findings.
-    let findings: Vec<_> = checks.iter().filter(|c| c.kind == CheckKind::Finding).collect();
+    let findings: Vec<_> = checks
+        .iter()
+        .filter(|c| c.kind == CheckKind::Finding)
+        .collect();
     assert_eq!(findings.len(), 3, "{findings:?}");
     assert!(findings.iter().all(|c| c.scenario == "paper"));
 
@@ -100,11 +124,17 @@ fn small_suite_passes_and_writes_every_file() {
     }
     // No staging or temporary file is left, every file listed in the report is written, and
     // the README links each of them.
-    assert!(names.iter().all(|n| !n.contains(".staging") && !n.contains(".tmp-")));
+    assert!(names
+        .iter()
+        .all(|n| !n.contains(".staging") && !n.contains(".tmp-")));
     assert_eq!(names.len(), v.report.files().len() + 1);
     let readme = String::from_utf8(std::fs::read(dir.path().join("README.md")).unwrap()).unwrap();
     for f in v.report.files() {
-        assert!(readme.contains(&format!("({})", f.path)), "README does not link {}", f.path);
+        assert!(
+            readme.contains(&format!("({})", f.path)),
+            "README does not link {}",
+            f.path
+        );
     }
     assert!(readme.contains("| scenario | check | kind | value | tolerance | verdict |"));
     assert!(readme.contains("**Verdict: PASS.**"));
@@ -112,10 +142,17 @@ fn small_suite_passes_and_writes_every_file() {
     // Never a NaN; SVGs carry readable text.
     for (n, b) in &files {
         let t = String::from_utf8_lossy(b);
-        assert!(!t.contains("NaN") && !t.contains("inf,"), "{n} has a NaN or inf");
+        assert!(
+            !t.contains("NaN") && !t.contains("inf,"),
+            "{n} has a NaN or inf"
+        );
     }
     let svg = String::from_utf8_lossy(
-        &files.iter().find(|(n, _)| n == "small/energy_vs_y.svg").unwrap().1,
+        &files
+            .iter()
+            .find(|(n, _)| n == "small/energy_vs_y.svg")
+            .unwrap()
+            .1,
     )
     .to_string();
     assert!(svg.contains("<text") && svg.contains("energy per raster line against y"));
@@ -147,7 +184,10 @@ fn two_runs_and_thread_counts_give_identical_reports() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let o = opts(&["small", "small_4rrr"], a.path());
     report::validate(&o, &Silent).unwrap();
-    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     one_thread
         .install(|| report::validate(&opts(&["small", "small_4rrr"], b.path()), &Silent))
         .unwrap();
@@ -162,9 +202,22 @@ fn two_runs_and_thread_counts_give_identical_reports() {
             assert_eq!(report::strip_volatile(&x), report::strip_volatile(&y));
             // Exactly one timestamp and one revision line, and nothing else is volatile.
             for t in [&x, &y] {
-                assert_eq!(t.lines().filter(|l| l.starts_with(report::TIMESTAMP_PREFIX)).count(), 1);
-                assert_eq!(t.lines().filter(|l| l.starts_with(report::REVISION_PREFIX)).count(), 1);
-                assert_eq!(report::strip_volatile(t).lines().count() + 2, t.lines().count());
+                assert_eq!(
+                    t.lines()
+                        .filter(|l| l.starts_with(report::TIMESTAMP_PREFIX))
+                        .count(),
+                    1
+                );
+                assert_eq!(
+                    t.lines()
+                        .filter(|l| l.starts_with(report::REVISION_PREFIX))
+                        .count(),
+                    1
+                );
+                assert_eq!(
+                    report::strip_volatile(t).lines().count() + 2,
+                    t.lines().count()
+                );
             }
         } else {
             assert!(x == y, "{n} differs between the runs");
@@ -187,7 +240,10 @@ fn bad_input_is_an_error_and_writes_nothing() {
     // A missing scenario file.
     let mut o = opts(&["small"], &out);
     o.scenarios = vec![tmp.path().join("nope.toml")];
-    assert!(report::validate(&o, &Silent).unwrap_err().to_string().contains("nope.toml"));
+    assert!(report::validate(&o, &Silent)
+        .unwrap_err()
+        .to_string()
+        .contains("nope.toml"));
     assert!(!out.exists());
     // An output folder that cannot be created (a file is in the way).
     let blocker = tmp.path().join("file");
@@ -198,7 +254,11 @@ fn bad_input_is_an_error_and_writes_nothing() {
     assert_eq!(std::fs::read(&blocker).unwrap(), b"x");
     // A malformed paper table.
     let table = tmp.path().join("t.csv");
-    std::fs::write(&table, "manipulator,phi_deg,delta_m,energy_j\n3rrr,0,,abc\n").unwrap();
+    std::fs::write(
+        &table,
+        "manipulator,phi_deg,delta_m,energy_j\n3rrr,0,,abc\n",
+    )
+    .unwrap();
     let mut o = opts(&["small"], &out);
     o.paper_table = table;
     let e = report::validate(&o, &Silent).unwrap_err().to_string();
@@ -237,9 +297,18 @@ fn a_failed_write_leaves_the_folder_as_it_was() {
         bytes: vec![],
     });
     assert!(r.write(&out).is_err());
-    assert_eq!(std::fs::read_to_string(out.join("README.md")).unwrap(), "old");
-    assert_eq!(std::fs::read_to_string(out.join("small/sweep.csv")).unwrap(), "old");
-    let left: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(
+        std::fs::read_to_string(out.join("README.md")).unwrap(),
+        "old"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("small/sweep.csv")).unwrap(),
+        "old"
+    );
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(left.len(), 2, "{left:?}");
 }
 
@@ -255,7 +324,10 @@ fn paper_claims_hold_on_the_papers_own_table() {
     let claims = paper::claims(&t);
     assert_eq!(claims.len(), 4);
     for c in &claims {
-        let ch = c.outcome.as_ref().unwrap_or_else(|e| panic!("{}: {e}", c.id));
+        let ch = c
+            .outcome
+            .as_ref()
+            .unwrap_or_else(|e| panic!("{}: {e}", c.id));
         assert!(ch.passed(), "{}: {} ({})", c.id, ch.value, ch.detail);
         assert_eq!(ch.kind, CheckKind::Finding);
     }
@@ -265,20 +337,31 @@ fn paper_claims_hold_on_the_papers_own_table() {
     // The (P)RRR+2RRR's best δ is −0.3 m, its mean over the nine angles 4.9600 J; the best other
     // machine on average is the 4RRR (7.5888 J, the 3RRR's is 7.6796 J).
     let c3 = claims[2].outcome.as_ref().unwrap();
-    let prrr: f64 = [5.9071, 5.3671, 5.1643, 5.0673, 4.9506, 4.7931, 4.6524, 4.4773, 4.2605]
-        .iter()
-        .sum::<f64>()
+    let prrr: f64 = [
+        5.9071, 5.3671, 5.1643, 5.0673, 4.9506, 4.7931, 4.6524, 4.4773, 4.2605,
+    ]
+    .iter()
+    .sum::<f64>()
         / 9.0;
-    let r3: f64 = [10.5084, 9.1563, 8.3892, 7.9016, 7.3586, 6.8856, 6.5774, 6.2801, 6.0596]
-        .iter()
-        .sum::<f64>()
+    let r3: f64 = [
+        10.5084, 9.1563, 8.3892, 7.9016, 7.3586, 6.8856, 6.5774, 6.2801, 6.0596,
+    ]
+    .iter()
+    .sum::<f64>()
         / 9.0;
-    let r4: f64 = [12.8310, 10.7623, 9.2790, 8.1413, 6.8001, 5.7278, 5.1493, 4.7416, 4.8667]
-        .iter()
-        .sum::<f64>()
+    let r4: f64 = [
+        12.8310, 10.7623, 9.2790, 8.1413, 6.8001, 5.7278, 5.1493, 4.7416, 4.8667,
+    ]
+    .iter()
+    .sum::<f64>()
         / 9.0;
     assert!(r4 < r3);
-    assert!((c3.value - prrr / r4).abs() < 1e-12, "{} vs {}", c3.value, prrr / r4);
+    assert!(
+        (c3.value - prrr / r4).abs() < 1e-12,
+        "{} vs {}",
+        c3.value,
+        prrr / r4
+    );
     assert!(c3.detail.contains("4rrr"), "{}", c3.detail);
 }
 
@@ -302,7 +385,12 @@ fn paper_claims_can_fail() {
     assert!((c2.value - 7.0 / 6.8856).abs() < 1e-12);
     // One architecture only: the optimal-φ claim cannot be evaluated (not a silent pass).
     let only3 = EnergyTable {
-        cells: t.cells.iter().filter(|c| c.manipulator == "3rrr").cloned().collect(),
+        cells: t
+            .cells
+            .iter()
+            .filter(|c| c.manipulator == "3rrr")
+            .cloned()
+            .collect(),
     };
     assert!(paper::claims(&only3)[3].outcome.is_err());
 }
@@ -356,7 +444,10 @@ fn a_run_that_is_the_paper_times_a_constant_matches_its_pattern_exactly() {
         assert!(f.rms_log_normalised.unwrap() < 1e-12);
         assert_eq!((f.claims_held, f.claims_evaluated), (4, 4));
     }
-    assert!(cmp.checks().iter().all(|c| c.passed() && c.kind == CheckKind::Finding));
+    assert!(cmp
+        .checks()
+        .iter()
+        .all(|c| c.passed() && c.kind == CheckKind::Finding));
     // A reversed pattern has rank correlation −1.
     let rev = paper::spearman(&[1.0, 2.0, 3.0, 4.0], &[8.0, 6.0, 4.0, 2.0]).unwrap();
     assert!((rev + 1.0).abs() < 1e-12);
@@ -384,9 +475,22 @@ fn optimum_search_beats_a_dense_scan_and_honours_the_predicate() {
             optimum::energy_at(&sc, &spec, acc, &optimum::always, p, None).map(|e| (p, e))
         })
         .collect();
-    let best = scan.iter().cloned().fold((0.0, f64::INFINITY), |m, v| if v.1 < m.1 { v } else { m });
-    assert!(o.energy_search <= best.1 * (1.0 + 1e-9), "{} > {}", o.energy_search, best.1);
-    assert!((o.phi - best.0).abs() < 1f64.to_radians(), "{} vs {}", o.phi, best.0);
+    let best = scan
+        .iter()
+        .cloned()
+        .fold((0.0, f64::INFINITY), |m, v| if v.1 < m.1 { v } else { m });
+    assert!(
+        o.energy_search <= best.1 * (1.0 + 1e-9),
+        "{} > {}",
+        o.energy_search,
+        best.1
+    );
+    assert!(
+        (o.phi - best.0).abs() < 1f64.to_radians(),
+        "{} vs {}",
+        o.phi,
+        best.0
+    );
     assert_eq!(o.method, "Brent");
     // The small raster is its own coarse path: the full-path energy is the searched one.
     assert!((o.energy_full - o.energy_search).abs() <= 1e-12 * o.energy_full);

@@ -554,7 +554,11 @@ pub fn claims(table: &EnergyTable) -> Vec<Claim> {
 
 /// Compares this run's sweep results with the paper's table. `primary` is the accounting whose
 /// claims become the findings (the scenarios' own).
-pub fn compare(paper: &EnergyTable, results: &[CellResult], primary: Accounting) -> PaperComparison {
+pub fn compare(
+    paper: &EnergyTable,
+    results: &[CellResult],
+    primary: Accounting,
+) -> PaperComparison {
     let runs: Vec<EnergyTable> = Accounting::ALL
         .iter()
         .map(|&a| EnergyTable::from_run(results, a))
@@ -599,8 +603,9 @@ pub fn compare(paper: &EnergyTable, results: &[CellResult], primary: Accounting)
                         .filter(|(p, r)| *p > 0.0 && *r > 0.0)
                         .map(|(p, r)| ((r / rr) / (p / pr)).ln())
                         .collect();
-                    (!logs.is_empty())
-                        .then(|| (logs.iter().map(|l| l * l).sum::<f64>() / logs.len() as f64).sqrt())
+                    (!logs.is_empty()).then(|| {
+                        (logs.iter().map(|l| l * l).sum::<f64>() / logs.len() as f64).sqrt()
+                    })
                 }
                 _ => None,
             };
@@ -633,8 +638,8 @@ pub fn compare(paper: &EnergyTable, results: &[CellResult], primary: Accounting)
                     )
                 };
                 let (ka, kf) = (key(a), key(f));
-                let better = kf.0 > ka.0
-                    || (kf.0 == ka.0 && (kf.1 > ka.1 || (kf.1 == ka.1 && kf.2 > ka.2)));
+                let better =
+                    kf.0 > ka.0 || (kf.0 == ka.0 && (kf.1 > ka.1 || (kf.1 == ka.1 && kf.2 > ka.2)));
                 Some(if better { f } else { a })
             }
         })

@@ -58,7 +58,11 @@ pub fn table<S: AsRef<str>>(header: &[&str], rows: &[Vec<S>]) -> String {
     let mut out = String::new();
     out.push_str(&format!(
         "| {} |\n",
-        header.iter().map(|h| cell(h)).collect::<Vec<_>>().join(" | ")
+        header
+            .iter()
+            .map(|h| cell(h))
+            .collect::<Vec<_>>()
+            .join(" | ")
     ));
     out.push_str(&format!(
         "|{}\n",

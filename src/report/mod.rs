@@ -193,7 +193,10 @@ impl Report {
 
     /// The agreement checks that failed: each makes the run fail.
     pub fn failures(&self) -> Vec<&Check> {
-        self.checks().into_iter().filter(|c| c.fails_run()).collect()
+        self.checks()
+            .into_iter()
+            .filter(|c| c.fails_run())
+            .collect()
     }
 
     /// Whether every agreement check passed (findings about the paper do not count).

@@ -18,6 +18,9 @@ const FONT: &str = "sans-serif";
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
+/// Named curves over a common abscissa: `(legend label, ordinates)`.
+pub type Series<'a> = [(&'a str, &'a [f64])];
+
 /// One data set of a line chart.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Line {
@@ -98,7 +101,11 @@ pub fn viridis(t: f64) -> RGBColor {
         (170.0, 220.0, 50.0),
         (253.0, 231.0, 37.0),
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let s = t * 8.0;
     let i = (s.floor() as usize).min(7);
     let f = s - i as f64;
@@ -225,7 +232,9 @@ pub fn line_chart(
     lines: &[Line],
 ) -> Result<String, Error> {
     let xr = range(lines.iter().flat_map(|l| l.points()).map(|p| p.0), 0.02);
-    svg(title, |root| draw_lines(root, title, x_label, y_label, lines, xr))
+    svg(title, |root| {
+        draw_lines(root, title, x_label, y_label, lines, xr)
+    })
 }
 
 /// Curves against a common abscissa, with an optional error panel beneath (label and its
@@ -235,10 +244,10 @@ pub fn plot_series(
     x_label: &str,
     y_label: &str,
     x: &[f64],
-    series: &[(&str, &[f64])],
-    error_series: Option<(&str, &[(&str, &[f64])])>,
+    series: &Series,
+    error_series: Option<(&str, &Series)>,
 ) -> Result<String, Error> {
-    let lines = |s: &[(&str, &[f64])]| -> Vec<Line> {
+    let lines = |s: &Series| -> Vec<Line> {
         s.iter()
             .map(|(l, y)| Line::new(*l, x.to_vec(), y.to_vec()))
             .collect()
@@ -294,9 +303,10 @@ impl HeatGrid {
     pub fn span(&self) -> Option<(f64, f64)> {
         let v: Vec<f64> = self.values.iter().flatten().copied().collect();
         (!v.is_empty()).then(|| {
-            v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                (a.min(x), b.max(x))
-            })
+            v.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                })
         })
     }
 }
@@ -386,7 +396,10 @@ mod tests {
             "time (s)",
             "torque (N·m)",
             &x,
-            &[("analytic", &[0.0, 1.0, 0.5]), ("measured", &[0.0, 1.1, 0.4])],
+            &[
+                ("analytic", &[0.0, 1.0, 0.5]),
+                ("measured", &[0.0, 1.1, 0.4]),
+            ],
             Some(("error (N·m)", &[("measured − analytic", &[0.0, 0.1, -0.1])])),
         )
         .unwrap();

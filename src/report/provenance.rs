@@ -129,6 +129,8 @@ mod tests {
     fn lock_file_lists_the_engines() {
         let v = crate_versions();
         assert!(v.iter().any(|(n, _)| *n == "nalgebra"));
-        assert!(v.iter().all(|(_, ver)| ver.chars().next().is_some_and(|c| c.is_ascii_digit())));
+        assert!(v
+            .iter()
+            .all(|(_, ver)| ver.chars().next().is_some_and(|c| c.is_ascii_digit())));
     }
 }

@@ -95,11 +95,20 @@ pub fn map_run(
         }
         TrajectorySpec::Segments { poses, .. } => {
             let fold = |f: fn(&nalgebra::Vector3<f64>) -> f64| {
-                poses.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                    (a.min(v), b.max(v))
-                })
+                poses
+                    .iter()
+                    .map(f)
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    })
             };
-            let widen = |(a, b): (f64, f64)| if b - a > 1e-9 { (a, b) } else { (a - 0.01, b + 0.01) };
+            let widen = |(a, b): (f64, f64)| {
+                if b - a > 1e-9 {
+                    (a, b)
+                } else {
+                    (a - 0.01, b + 0.01)
+                }
+            };
             (
                 widen(fold(|p| p.x)),
                 widen(fold(|p| p.y)),
@@ -335,7 +344,10 @@ pub fn analytic_section(
     let slug = slug(&sc.name);
     let mut s = Section::new("Analytic model");
     s.scenario = Some(sc.name.clone());
-    let ok: Vec<CellResult> = cells.iter().filter_map(|(_, r)| r.as_ref().ok().cloned()).collect();
+    let ok: Vec<CellResult> = cells
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok().cloned())
+        .collect();
     let acc = sc.accounting;
     s.text(format!(
         "{} sweep cells, {} reachable and non-singular along the whole path ({} samples each). \
@@ -352,7 +364,12 @@ pub fn analytic_section(
             match r {
                 Ok(r) => {
                     row.extend(r.totals.energy.iter().map(|&e| num(e)));
-                    row.push(num(r.totals.peak_torque.iter().cloned().fold(0.0, f64::max)));
+                    row.push(num(r
+                        .totals
+                        .peak_torque
+                        .iter()
+                        .cloned()
+                        .fold(0.0, f64::max)));
                     row.push(num(r.totals.min_parallel_measure));
                 }
                 Err(e) => {
@@ -409,13 +426,13 @@ pub fn maps_section(sc: &Scenario, runs: &[Result<MapRun, Error>]) -> Result<Sec
                 .any(|p| (r.phi.to_degrees() - p).abs() < 1e-9)
         })
         .collect();
-    let span = maps
-        .iter()
-        .filter_map(|m| m.grid.span())
-        .fold(None, |acc: Option<(f64, f64)>, (a, b)| match acc {
-            None => Some((a, b)),
-            Some((x, y)) => Some((x.min(a), y.max(b))),
-        });
+    let span =
+        maps.iter()
+            .filter_map(|m| m.grid.span())
+            .fold(None, |acc: Option<(f64, f64)>, (a, b)| match acc {
+                None => Some((a, b)),
+                Some((x, y)) => Some((x.min(a), y.max(b))),
+            });
     for m in &maps {
         let p = deg(m.phi.to_degrees());
         let name = format!("{slug}/energy_map_phi{}", p.trim_end_matches('°'));
@@ -429,7 +446,10 @@ pub fn maps_section(sc: &Scenario, runs: &[Result<MapRun, Error>]) -> Result<Sec
         )?;
         s.figure(
             format!("{name}.svg"),
-            format!("{}: mean per-sample energy over the square at φ = {p}", sc.name),
+            format!(
+                "{}: mean per-sample energy over the square at φ = {p}",
+                sc.name
+            ),
             svg,
         );
         let mut rows = Vec::new();
@@ -449,7 +469,11 @@ pub fn maps_section(sc: &Scenario, runs: &[Result<MapRun, Error>]) -> Result<Sec
             csv_bytes(&["x_m", "y_m", "mean_sample_energy_j"], &rows)?,
         );
     }
-    let profiles: Vec<&MapRun> = runs.iter().flatten().filter(|r| !r.lines.is_empty()).collect();
+    let profiles: Vec<&MapRun> = runs
+        .iter()
+        .flatten()
+        .filter(|r| !r.lines.is_empty())
+        .collect();
     if !profiles.is_empty() {
         let lines: Vec<Line> = profiles
             .iter()
@@ -475,11 +499,12 @@ pub fn maps_section(sc: &Scenario, runs: &[Result<MapRun, Error>]) -> Result<Sec
             )?,
         );
         let mut header = vec!["y_m".to_string()];
-        header.extend(
-            profiles
-                .iter()
-                .map(|r| format!("energy_phi{}_j", deg(r.phi.to_degrees()).trim_end_matches('°'))),
-        );
+        header.extend(profiles.iter().map(|r| {
+            format!(
+                "energy_phi{}_j",
+                deg(r.phi.to_degrees()).trim_end_matches('°')
+            )
+        }));
         let rows: Vec<Vec<String>> = (0..profiles[0].lines.len())
             .map(|k| {
                 let mut row = vec![fmt(profiles[0].lines[k].0)];
@@ -529,8 +554,16 @@ pub fn paper_section(
                 format!(
                     "`{}`{}{}",
                     f.accounting.name(),
-                    if f.accounting == primary { " (primary)" } else { "" },
-                    if Some(f.accounting) == cmp.best { " **best**" } else { "" }
+                    if f.accounting == primary {
+                        " (primary)"
+                    } else {
+                        ""
+                    },
+                    if Some(f.accounting) == cmp.best {
+                        " **best**"
+                    } else {
+                        ""
+                    }
                 ),
                 f.cells.to_string(),
                 opt(f.spearman),
@@ -581,7 +614,9 @@ pub fn paper_section(
         .map(|(a, _)| format!("this run, `{}`", a.name()))
         .collect();
     header.extend(names.iter().map(String::as_str));
-    s.text("The paper's qualitative claims, on its own table and on this run under each accounting:");
+    s.text(
+        "The paper's qualitative claims, on its own table and on this run under each accounting:",
+    );
     s.text(table(&header, &claim_rows));
     s.text(format!(
         "The findings below (and in the summary) are this run's under the primary accounting \
@@ -597,7 +632,11 @@ pub fn paper_section(
         .map(|&a| {
             cmp.cells
                 .iter()
-                .find(|c| c.manipulator == paper::REFERENCE_COLUMN && c.phi_deg == 0.0 && c.delta.is_none())
+                .find(|c| {
+                    c.manipulator == paper::REFERENCE_COLUMN
+                        && c.phi_deg == 0.0
+                        && c.delta.is_none()
+                })
                 .and_then(|c| c.run[a.index()])
         })
         .collect();
@@ -605,7 +644,12 @@ pub fn paper_section(
     let mut norm = Vec::new();
     let mut csv_rows = Vec::new();
     for c in &cmp.cells {
-        let mut row = vec![c.manipulator.clone(), deg(c.phi_deg), delta_text(c.delta), num(c.paper)];
+        let mut row = vec![
+            c.manipulator.clone(),
+            deg(c.phi_deg),
+            delta_text(c.delta),
+            num(c.paper),
+        ];
         let mut nrow = vec![
             c.manipulator.clone(),
             deg(c.phi_deg),
@@ -700,11 +744,11 @@ pub fn paper_section(
             None => scn.clone(),
         };
         let x: Vec<f64> = pts.iter().map(|r| r.cell.phi.to_degrees()).collect();
-        let y: Vec<f64> = pts.iter().map(|r| r.totals.energy[primary.index()]).collect();
-        let py: Vec<Option<f64>> = x
+        let y: Vec<f64> = pts
             .iter()
-            .map(|&p| cmp.paper.get(col, p, *d))
+            .map(|r| r.totals.energy[primary.index()])
             .collect();
+        let py: Vec<Option<f64>> = x.iter().map(|&p| cmp.paper.get(col, p, *d)).collect();
         for ((p, e), pe) in x.iter().zip(&y).zip(&py) {
             rows.push(vec![
                 scn.clone(),
@@ -732,7 +776,11 @@ pub fn paper_section(
             );
         }
         if !px.is_empty() {
-            abs_lines.push(Line::new(format!("{label} (paper)"), px.clone(), pyv.clone()).markers().colour(k));
+            abs_lines.push(
+                Line::new(format!("{label} (paper)"), px.clone(), pyv.clone())
+                    .markers()
+                    .colour(k),
+            );
             if let (Some(_), Some(pr)) = (rr, p_ref) {
                 norm_lines.push(
                     Line::new(
@@ -775,9 +823,19 @@ pub fn paper_section(
     }
     s.data(
         "paper/table2_curves.csv",
-        format!("the curves: this run's energy (`{}`) and the paper's, per scenario, φ and δ", primary.name()),
+        format!(
+            "the curves: this run's energy (`{}`) and the paper's, per scenario, φ and δ",
+            primary.name()
+        ),
         csv_bytes(
-            &["scenario", "manipulator", "phi_deg", "delta_m", "run_energy_j", "paper_energy_j"],
+            &[
+                "scenario",
+                "manipulator",
+                "phi_deg",
+                "delta_m",
+                "run_energy_j",
+                "paper_energy_j",
+            ],
             &rows,
         )?,
     );
@@ -839,13 +897,22 @@ pub fn optimum_section(rows: &[OptimumRow], settings: &Settings) -> Result<Secti
                                 .map(|(a, b)| format!(", δ ∈ [{a}, {b}] m"))
                                 .unwrap_or_default()
                         ),
-                        format!("{} ({} iterations, {} evaluations)", o.method, o.iterations, o.evaluations),
+                        format!(
+                            "{} ({} iterations, {} evaluations)",
+                            o.method, o.iterations, o.evaluations
+                        ),
                         format!(
                             "{:.3}°{}",
                             o.phi.to_degrees(),
-                            if o.on_boundary { " (on the boundary)" } else { "" }
+                            if o.on_boundary {
+                                " (on the boundary)"
+                            } else {
+                                ""
+                            }
                         ),
-                        o.delta.map(|d| format!("{}", super::markdown::sig(d, 4))).unwrap_or_else(|| "—".into()),
+                        o.delta
+                            .map(|d| super::markdown::sig(d, 4))
+                            .unwrap_or_else(|| "—".into()),
                         format!("{} / {}", o.grid_feasible, o.grid_points),
                         num(o.energy_full),
                         vs.map(|(g, e, _)| {
@@ -853,7 +920,10 @@ pub fn optimum_section(rows: &[OptimumRow], settings: &Settings) -> Result<Secti
                                 "{} J at φ = {}{}",
                                 num(e),
                                 deg(g.cell.phi.to_degrees()),
-                                g.cell.delta.map(|d| format!(", δ = {d} m")).unwrap_or_default()
+                                g.cell
+                                    .delta
+                                    .map(|d| format!(", δ = {d} m"))
+                                    .unwrap_or_default()
                             )
                         })
                         .unwrap_or_else(|| "—".into()),
@@ -942,7 +1012,10 @@ pub fn optimum_section(rows: &[OptimumRow], settings: &Settings) -> Result<Secti
             num(settings.phi_tol.to_degrees()),
             settings.max_iters,
             if settings.coarse {
-                format!("coarse raster of at most {} lines", crate::optimum::COARSE_LINES)
+                format!(
+                    "coarse raster of at most {} lines",
+                    crate::optimum::COARSE_LINES
+                )
             } else {
                 "full path".into()
             }

@@ -160,7 +160,12 @@ pub fn validate(opts: &ValidateOptions, progress: &dyn Progress) -> Result<Valid
     }
     let ok: Vec<Vec<CellResult>> = per
         .iter()
-        .map(|cells| cells.iter().filter_map(|(_, r)| r.as_ref().ok().cloned()).collect())
+        .map(|cells| {
+            cells
+                .iter()
+                .filter_map(|(_, r)| r.as_ref().ok().cloned())
+                .collect()
+        })
         .collect();
     let all_ok: Vec<CellResult> = ok.iter().flatten().cloned().collect();
 
@@ -313,7 +318,11 @@ fn run_assumptions(opts: &ValidateOptions) -> Vec<Assumption> {
             value: format!(
                 "version {}; suite {}",
                 provenance::package_version(),
-                if opts.full { "full (`--full`)" } else { "default" }
+                if opts.full {
+                    "full (`--full`)"
+                } else {
+                    "default"
+                }
             ),
         },
         Assumption {

@@ -34,7 +34,13 @@ fn passing_scenario_exits_0_and_writes_the_report() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}{}", text(&o.stdout), text(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
     // Not a terminal: quiet, no check lines, only the summary.
     let s = text(&o.stdout);
     assert!(s.contains(" passed, 0 failed"), "{s}");
@@ -54,11 +60,20 @@ fn wrong_mass_exits_1_naming_the_torque_check() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(1), "{}{}", text(&o.stdout), text(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
     let s = text(&o.stdout);
     assert!(s.contains("failing checks:"), "{s}");
     let failing = s.split("failing checks:").nth(1).unwrap_or("");
-    assert!(failing.contains("FAIL") && failing.contains("torque rel. max error"), "{s}");
+    assert!(
+        failing.contains("FAIL") && failing.contains("torque rel. max error"),
+        "{s}"
+    );
     assert!(failing.contains("small_wrong_mass"), "{s}");
     // The report is still written, saying FAIL.
     let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
@@ -67,9 +82,19 @@ fn wrong_mass_exits_1_naming_the_torque_check() {
 
 fn assert_bad_input(args: &[&str], out: &Path, needle: &str) {
     let o = xtask(args);
-    assert_eq!(o.status.code(), Some(2), "{}{}", text(&o.stdout), text(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
     let err = text(&o.stderr);
-    assert_eq!(err.trim_end().lines().count(), 1, "one-line error expected: {err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "one-line error expected: {err}"
+    );
     assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
     assert!(!out.join("README.md").exists(), "a report was written");
 }
