@@ -1,5 +1,7 @@
 //! Simulation steps per second for each bundled mechanism at the default settings
-//! (motion-driven run, single thread; the split runs use `split_pgs_iterations`).
+//! (motion-driven run, single thread; the split runs use `split_pgs_iterations`), and the cost
+//! of the sensor colliders: the motion-driven run with sensors (at the scenario's φ = 0, and for
+//! the 4RRR at φ = 45° where they intersect) and the comparison with the analytic verdicts.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use pkm_harness::scenario::Scenario;
@@ -30,6 +32,67 @@ fn bench(c: &mut Criterion) {
                 .expect("run")
             })
         });
+        g.bench_function(format!("{name}/motion+sensors"), |b| {
+            b.iter(|| {
+                simulation::run_with_sensors(
+                    &sc.mechanism,
+                    &traj,
+                    STEPS,
+                    &sc.simulation,
+                    RunKind::MotionDriven,
+                    name,
+                    Some(&sc.collision),
+                )
+                .expect("run")
+            })
+        });
+        if name == "4rrr" {
+            let phi = 45f64.to_radians();
+            let mut turned = sc.clone();
+            turned.trajectory = sc.trajectory.with_phi(phi);
+            let t45 = simulation::trajectory(&turned).expect("trajectory");
+            for (label, sensors) in [
+                ("motion@45", None),
+                ("motion+sensors@45", Some(&sc.collision)),
+            ] {
+                g.bench_function(format!("{name}/{label}"), |b| {
+                    b.iter(|| {
+                        simulation::run_with_sensors(
+                            &sc.mechanism,
+                            &t45,
+                            STEPS,
+                            &sc.simulation,
+                            RunKind::MotionDriven,
+                            name,
+                            sensors,
+                        )
+                        .expect("run")
+                    })
+                });
+            }
+            let run = simulation::run_with_sensors(
+                &sc.mechanism,
+                &t45,
+                STEPS,
+                &sc.simulation,
+                RunKind::MotionDriven,
+                name,
+                Some(&sc.collision),
+            )
+            .expect("run");
+            let contacts = run.contacts.clone().unwrap_or_default();
+            g.bench_function(format!("{name}/sensor-compare@45"), |b| {
+                b.iter(|| {
+                    simulation::sensors::compare(
+                        &sc.mechanism,
+                        &sc.collision,
+                        &run.steps,
+                        &contacts,
+                    )
+                    .expect("compare")
+                })
+            });
+        }
         if let Some(fed) = simulation::rotations(&sc.mechanism).into_iter().next() {
             g.bench_function(format!("{name}/split"), |b| {
                 b.iter(|| {

@@ -2,10 +2,11 @@
 //! and turns each comparison into a [`Check`] with a value, a tolerance and a verdict.
 
 pub mod analytic;
-pub mod simulation;
 pub mod collision;
 pub mod paper;
 pub mod reference;
+pub mod sensors;
+pub mod simulation;
 
 /// What a check's verdict means for the run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -7,7 +7,9 @@
 //! redundantly actuated mechanism the platform wrench `J⁻ᵀτ` of the all-motor run, while the
 //! individual torques come from the redundancy-split runs (worst over the rotations in which
 //! the actuator is a motor, see [`crate::simulation`]); energy relative error per accounting;
-//! kinetic-energy error; max closure gap; max pose error; open-loop drift.
+//! kinetic-energy error; max closure gap; max pose error; open-loop drift; and, with sensors
+//! on, the link-collision verdicts of Rapier's sensor colliders against the analytic ones
+//! ([`super::sensors`]).
 
 // Negated comparisons are deliberate: a NaN must count as exceeding a bound or a maximum.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -233,6 +235,7 @@ pub fn checks(r: &SimulationReport) -> Vec<Check> {
             ol.summary.final_pose_error
         ),
     ));
+    out.extend(super::sensors::checks(r));
     out
 }
 

@@ -59,6 +59,7 @@ pub(crate) struct FileSimulation {
     diverge_closure_gap: Option<f64>,
     diverge_pose_error: Option<f64>,
     diverge_drift: Option<f64>,
+    sensors: Option<bool>,
 }
 
 /// Simulation settings and tolerances, defaults filled in.
@@ -165,6 +166,15 @@ pub struct SimulationSpec {
     pub diverge_pose_error: f64,
     /// Divergence bound on the drift of the torque-driven run (m). Default 5e-2 m.
     pub diverge_drift: f64,
+    /// Give every link and the platform of the motion-driven run a sensor collider (the shapes,
+    /// layers and groups of the scenario's `[collision]` section; solver-disabled, massless),
+    /// record the pairs Rapier's narrow phase finds intersecting at every sample, and compare
+    /// them with the analytic collision verdicts (see `crate::simulation::sensors`). Default
+    /// true: every measured torque, force, rate, energy, gap and pose is bitwise identical with
+    /// and without (measured on the three bundled scenarios over 2.2 s, and on the 4RRR at
+    /// φ = 45° where the sensors intersect), for 0–20 % more time in the motion-driven run
+    /// (criterion, `benches/simulation.rs`) and ~2 ms per 1000 samples for the comparison.
+    pub sensors: bool,
 }
 
 impl Default for SimulationSpec {
@@ -195,6 +205,7 @@ impl Default for SimulationSpec {
             diverge_closure_gap: 1e-3,
             diverge_pose_error: 1e-2,
             diverge_drift: 5e-2,
+            sensors: true,
         }
     }
 }
@@ -292,6 +303,7 @@ impl FileSimulation {
                 d.diverge_pose_error,
             )?,
             diverge_drift: positive("diverge_drift", self.diverge_drift, d.diverge_drift)?,
+            sensors: self.sensors.unwrap_or(d.sensors),
         })
     }
 }

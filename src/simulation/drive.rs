@@ -14,13 +14,16 @@
 
 use super::build::{self, Actuation, Rig};
 use super::measure::{self, Step};
+use super::sensors::Sensors;
 use super::{Run, RunKind};
+use crate::collision::Pair;
 use crate::data::Data;
 use crate::dynamics;
 use crate::energy;
 use crate::error::{At, Error};
 use crate::kinematics;
 use crate::mechanism::Mechanism;
+use crate::scenario::collision::CollisionSpec;
 use crate::scenario::SimulationSpec;
 use crate::trajectory::Trajectory;
 use nalgebra::Vector3;
@@ -132,6 +135,24 @@ pub fn run(
     kind: RunKind,
     scenario: &str,
 ) -> Result<Run, Error> {
+    run_with_sensors(model, traj, samples, spec, kind, scenario, None)
+}
+
+/// [`run`], with sensor colliders on every body when `sensors` is given (the shapes, layers and
+/// collision groups of that `[collision]` spec, see [`super::sensors`]): the pairs Rapier's
+/// narrow phase finds intersecting at each sample are recorded in [`Run::contacts`]. The
+/// sensors are solver-disabled and massless; they do not change any measured value.
+///
+/// Errors: those of [`run`], and a mechanism with too many bodies for the collision groups.
+pub fn run_with_sensors(
+    model: &Mechanism,
+    traj: &Trajectory,
+    samples: usize,
+    spec: &SimulationSpec,
+    kind: RunKind,
+    scenario: &str,
+    sensors: Option<&CollisionSpec>,
+) -> Result<Run, Error> {
     let dt = traj.dt;
     let total = traj.n_samples();
     let samples = samples.clamp(2, total);
@@ -193,6 +214,10 @@ pub fn run(
         _ => spec.pgs_iterations,
     };
     let mut rig = build::build(model, &data, &p0, &vel_half, spec, dt, pgs, &act);
+    let sensors = sensors
+        .map(|c| Sensors::attach(&mut rig, model, c))
+        .transpose()?;
+    let mut contacts: Option<Vec<(usize, Pair)>> = sensors.as_ref().map(|_| Vec::new());
     let joints: Vec<String> = rig.gaps.iter().map(|g| g.name.clone()).collect();
 
     let open_loop = matches!(kind, RunKind::TorqueDriven);
@@ -300,6 +325,10 @@ pub fn run(
         }
         rig.world.step();
         read_vels(&rig, &mut vel_after);
+        // The narrow phase ran at the start of the step, on the colliders at t_k.
+        if let (Some(sn), Some(c)) = (&sensors, &mut contacts) {
+            sn.read(&rig, k, c);
+        }
 
         let mut tau = vec![0.0; n_legs];
         let mut guide = vec![0.0; n_legs];
@@ -372,6 +401,7 @@ pub fn run(
             closure_gap: gap,
             gap_joint,
             pose_error,
+            pose: [pp.translation.x, pp.translation.y, pp.rotation.angle()],
             wrench_analytic: [a.wrench.x, a.wrench.y, a.wrench.z],
             wrench_measured: [wm.x, wm.y, wm.z],
             kinetic_energy_analytic: a.kinetic,
@@ -398,5 +428,6 @@ pub fn run(
         joints,
         steps,
         summary,
+        contacts,
     })
 }

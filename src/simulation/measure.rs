@@ -46,6 +46,8 @@ pub struct Step {
     pub gap_joint: usize,
     /// Largest distance of a platform joint `B_i` from its prescribed position (m).
     pub pose_error: f64,
+    /// Simulated platform pose `(x, y, φ)` at `t_n` (m, m, rad; φ in (−π, π]).
+    pub pose: [f64; 3],
     /// Analytic platform wrench `w = Ωᵀp` (N, N, N·m), eq. (13).
     pub wrench_analytic: [f64; 3],
     /// Platform wrench of the measured torques, `J⁻ᵀ τ_measured` (analytic Jacobian).

@@ -7,6 +7,8 @@
 //! * [`drive`] — one run along a trajectory;
 //! * [`measure`] — the per-sample records and their summary statistics;
 //! * [`link`] — a single motorised link with the same conventions (for hand-solved checks);
+//! * [`sensors`] — sensor colliders on the bodies (link collisions seen by Rapier) and their
+//!   comparison with the analytic collision verdicts;
 //! * [`validate_scenario`] — everything the harness runs for one scenario.
 //!
 //! # The runs
@@ -42,10 +44,12 @@ pub mod build;
 pub mod drive;
 pub mod link;
 pub mod measure;
+pub mod sensors;
 
 pub use build::Actuation;
-pub use drive::run;
+pub use drive::{run, run_with_sensors};
 pub use measure::{EnergyComparison, ErrorStats, Extreme, RunSummary, Step};
+pub use sensors::{SensorAgreement, SensorDisagreement};
 
 use crate::data::Data;
 use crate::error::Error;
@@ -102,6 +106,10 @@ pub struct Run {
     pub steps: Vec<Step>,
     /// Summary statistics.
     pub summary: RunSummary,
+    /// With sensor colliders ([`run_with_sensors`]): every `(sample index, pair)` that Rapier's
+    /// narrow phase found intersecting, in sample order (pairs in index order within a
+    /// sample); only intersecting samples are stored. `None`: the run had no sensors.
+    pub contacts: Option<Vec<(usize, crate::collision::Pair)>>,
 }
 
 /// Everything the harness simulates for one scenario, as plain data.
@@ -124,6 +132,9 @@ pub struct SimulationReport {
     pub skipped_splits: Vec<Vec<usize>>,
     /// The torque-driven (open-loop) run.
     pub open_loop: Run,
+    /// Rapier's sensor verdicts along the motion-driven run against the analytic collision
+    /// verdicts at the same poses (`None` with [`SimulationSpec::sensors`] off).
+    pub sensors: Option<SensorAgreement>,
 }
 
 impl SimulationReport {
@@ -204,7 +215,8 @@ fn split_conditioning(
 /// Runs everything the harness needs for one scenario: the motion-driven run, the
 /// redundancy-split runs (more than three actuators) and the torque-driven run, over the first
 /// [`SimulationSpec::duration`] (open-loop: [`SimulationSpec::open_loop_horizon`]) seconds of
-/// the scenario's trajectory, at the mechanism and trajectory as written. Runs are independent
+/// the scenario's trajectory, at the mechanism and trajectory as written, with sensor colliders
+/// on the motion-driven run when [`SimulationSpec::sensors`] is set. Runs are independent
 /// and execute in parallel (rayon); the result does not depend on the thread count.
 pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error> {
     let spec = &scenario.simulation;
@@ -227,7 +239,13 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
     kinds.push((RunKind::TorqueDriven, n_open));
     let results: Vec<Result<Run, Error>> = kinds
         .into_par_iter()
-        .map(|(kind, samples)| run(model, &traj, samples, spec, kind, &scenario.name))
+        .map(|(kind, samples)| {
+            // Sensors on the motion-driven run only: the other runs move the same bodies along
+            // the same poses.
+            let sensors =
+                (spec.sensors && kind == RunKind::MotionDriven).then_some(&scenario.collision);
+            run_with_sensors(model, &traj, samples, spec, kind, &scenario.name, sensors)
+        })
         .collect();
     // In order, so the reported error is the same whatever the thread count.
     let mut runs = results.into_iter().collect::<Result<Vec<_>, _>>()?;
@@ -235,6 +253,11 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
         .pop()
         .ok_or_else(|| Error::Invalid("no open-loop run".into()))?;
     let motion = runs.remove(0);
+    let sensors = motion
+        .contacts
+        .as_ref()
+        .map(|c| sensors::compare(model, &scenario.collision, &motion.steps, c))
+        .transpose()?;
     Ok(SimulationReport {
         scenario: scenario.name.clone(),
         spec: spec.clone(),
@@ -244,5 +267,6 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
         splits: runs,
         skipped_splits: skipped,
         open_loop,
+        sensors,
     })
 }
