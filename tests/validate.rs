@@ -502,3 +502,20 @@ fn optimum_search_beats_a_dense_scan_and_honours_the_predicate() {
     assert!(o2.phi * side >= 0.0, "{}", o2.phi);
     assert!(o2.energy_search >= o.energy_search);
 }
+
+#[test]
+fn test_override_is_validated_and_off_by_default() {
+    let sc = Scenario::from_file(data("small.toml")).unwrap();
+    assert!(!sc.test_override.active());
+    assert_eq!(sc.analytic_model_at(None).unwrap(), sc.mechanism);
+    let text = std::fs::read_to_string(data("small_wrong_mass.toml")).unwrap();
+    let bad = text.replace("analytic_mass_scale = 1.1", "analytic_mass_scale = -1.0");
+    let e = Scenario::from_toml(&bad, Path::new("w.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("test_override.analytic_mass_scale"), "{e}");
+    let sc = Scenario::from_toml(&text, Path::new("w.toml")).unwrap();
+    let m = sc.analytic_model_at(None).unwrap();
+    assert!((m.platform.mass - 1.1 * sc.mechanism.platform.mass).abs() < 1e-15);
+    assert!((m.legs[0].distal.inertia - 1.1 * sc.mechanism.legs[0].distal.inertia).abs() < 1e-15);
+}
