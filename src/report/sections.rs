@@ -410,6 +410,7 @@ pub fn maps_section(sc: &Scenario, runs: &[Result<MapRun, Error>]) -> Result<Sec
             .map(|d| format!(", at δ = {d} m (the sweep's δ of least mean energy)"))
             .unwrap_or_default()
     ));
+    let dtxt = delta.map(|d| format!(", δ = {d} m")).unwrap_or_default();
     let failed: Vec<String> = runs
         .iter()
         .filter_map(|r| r.as_ref().err().map(|e| e.to_string()))
@@ -437,7 +438,7 @@ pub fn maps_section(sc: &Scenario, runs: &[Result<MapRun, Error>]) -> Result<Sec
         let p = deg(m.phi.to_degrees());
         let name = format!("{slug}/energy_map_phi{}", p.trim_end_matches('°'));
         let svg = plots::heat_map(
-            &format!("{}: energy per sample, φ = {p}", sc.name),
+            &format!("{}: energy per sample, φ = {p}{dtxt}", sc.name),
             "x (m)",
             "y (m)",
             &m.grid,
@@ -492,7 +493,7 @@ pub fn maps_section(sc: &Scenario, runs: &[Result<MapRun, Error>]) -> Result<Sec
                 sc.name
             ),
             plots::line_chart(
-                &format!("{}: energy per raster line against y", sc.name),
+                &format!("{}: energy per raster line against y{dtxt}", sc.name),
                 "y (m)",
                 "energy of the line (J)",
                 &lines,

@@ -21,7 +21,7 @@ pub struct Args {
     /// The paper's Table 2 (CSV: manipulator,phi_deg,delta_m,energy_j).
     #[arg(long, default_value = "data/paper_table2.csv")]
     paper_table: PathBuf,
-    /// Heavier settings: the optimum search on the full path with a finer grid (a few minutes).
+    /// Heavier settings: the optimum search on the full path with a finer grid (about 100 s on 2 cores).
     #[arg(long)]
     full: bool,
     /// Print only failing checks and the summary (also when stdout is not a terminal); no
