@@ -27,6 +27,7 @@ fn opts(scenarios: &[&str], out: &Path) -> ValidateOptions {
             .collect(),
         out: out.to_path_buf(),
         paper_table: root().join("data/paper_table2.csv"),
+        fitted: Vec::new(),
         full: false,
         write: true,
     }
@@ -86,13 +87,18 @@ fn small_suite_passes_and_writes_every_file() {
             .iter()
             .any(|c| c.scenario == s && c.name == reference::TORQUE_CHECK));
     }
-    // All four of the paper's claims are evaluated (3RRR and 4RRR at 0°, 30°, 60°; no
-    // (P)RRR+2RRR: the claim about it is not evaluated, the others are) and are findings.
+    // The paper's energy claims are evaluated (3RRR and 4RRR at 0°, 30°, 60°; no
+    // (P)RRR+2RRR: the claim about it is not evaluated, the other three are), and its
+    // orientation claim (4RRR against 3RRR; no (P)RRR+2RRR) from the collision sweeps; all are
+    // findings.
     let findings: Vec<_> = checks
         .iter()
         .filter(|c| c.kind == CheckKind::Finding)
         .collect();
-    assert_eq!(findings.len(), 3, "{findings:?}");
+    assert_eq!(findings.len(), 4, "{findings:?}");
+    assert!(findings
+        .iter()
+        .any(|c| c.name.starts_with("4RRR reaches larger φ than the 3RRR")));
     assert!(findings.iter().all(|c| c.scenario == "paper"));
 
     let files = tree(dir.path());
@@ -107,10 +113,37 @@ fn small_suite_passes_and_writes_every_file() {
             "energy_map_phi60.csv",
             "energy_vs_y.svg",
             "energy_vs_y.csv",
+            "torques.csv",
+            "collision_sweep.csv",
+            "collision_clearance.svg",
         ] {
             let p = format!("{s}/{f}");
             assert!(names.contains(&p.as_str()), "missing {p} in {names:?}");
         }
+    }
+    assert!(names.contains(&"small/torques_motion.svg"));
+    for fed in 1..=4 {
+        let p = format!("small_4rrr/torques_split_fed{fed}.svg");
+        assert!(names.contains(&p.as_str()), "missing {p}");
+    }
+    // The simulation and collision checks are there, per scenario.
+    for (s, name) in [
+        ("small", "actuator 1 torque rel. max error"),
+        ("small", "open-loop platform drift"),
+        (
+            "small",
+            "collision verdicts analytic vs parry: disagreements outside band",
+        ),
+        (
+            "small_4rrr",
+            "platform wrench Mz rel. max error (all motors)",
+        ),
+        ("small_4rrr", "actuator 4 torque rel. max error"),
+    ] {
+        assert!(
+            agreement.iter().any(|c| c.scenario == s && c.name == name),
+            "{s}: no check `{name}`"
+        );
     }
     for p in [
         "README.md",
@@ -164,13 +197,28 @@ fn wrong_mass_fails_with_the_torque_check_named() {
     let v = report::validate(&opts(&["small", "small_wrong_mass"], dir.path()), &Silent).unwrap();
     assert!(!v.passed());
     let failures = v.report.failures();
-    assert_eq!(failures.len(), 1, "{failures:?}");
-    let f = failures[0];
-    assert_eq!(f.scenario, "small_wrong_mass");
-    assert_eq!(f.name, reference::TORQUE_CHECK);
-    // Without gravity the torques are linear in the masses and inertias: scaling all of them by
-    // 1.1 makes every torque 1.1 times the reference, a relative error of exactly 0.1.
+    // Only the scenario with the override fails.
+    assert!(
+        failures.iter().all(|f| f.scenario == "small_wrong_mass"),
+        "{failures:?}"
+    );
+    let named = |n: &str| failures.iter().find(|f| f.name == n).copied();
+    // Against the Lagrange reference: without gravity the torques are linear in the masses and
+    // inertias, so scaling all of them by 1.1 makes every torque 1.1 times the reference, a
+    // relative error of exactly 0.1.
+    let f = named(reference::TORQUE_CHECK).expect("reference torque check fails");
     assert!((f.value - 0.1).abs() < 1e-9, "error {}", f.value);
+    // Against the simulated plant (the scenario as written): the analytic torque is 1.1 times
+    // the measured one, an error of 0.1/1.1 of the analytic peak, on every actuator.
+    for a in 1..=3 {
+        let f = named(&format!("actuator {a} torque rel. max error"))
+            .unwrap_or_else(|| panic!("actuator {a} torque check fails: {failures:?}"));
+        assert!(
+            (f.value - 0.1 / 1.1).abs() < 2e-3,
+            "actuator {a}: {}",
+            f.value
+        );
+    }
     // The report says so, and is written in full.
     let readme = std::fs::read_to_string(dir.path().join("README.md")).unwrap();
     assert!(readme.contains("**Verdict: FAIL.**"));
@@ -518,4 +566,30 @@ fn test_override_is_validated_and_off_by_default() {
     let m = sc.analytic_model_at(None).unwrap();
     assert!((m.platform.mass - 1.1 * sc.mechanism.platform.mass).abs() < 1e-15);
     assert!((m.legs[0].distal.inertia - 1.1 * sc.mechanism.legs[0].distal.inertia).abs() < 1e-15);
+}
+
+#[test]
+fn fitted_machines_are_compared_as_findings() {
+    // The fitted machines are evaluated by the run itself and compared with the paper; their
+    // claims are findings (they never fail the run), labelled `fitted`.
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = opts(&["small"], dir.path());
+    o.fitted = vec![data("small_4rrr.toml")];
+    o.write = false;
+    let v = report::validate(&o, &Silent).unwrap();
+    let sec = v
+        .report
+        .sections
+        .iter()
+        .find(|s| s.title.starts_with("Calibration"))
+        .expect("calibration section");
+    assert!(sec.markdown.contains("Spearman"));
+    assert!(sec
+        .checks
+        .iter()
+        .all(|c| c.kind == CheckKind::Finding && c.scenario == "fitted"));
+    // A fitted file that does not parse is bad input.
+    let mut bad = opts(&["small"], dir.path());
+    bad.fitted = vec![dir.path().join("missing.toml")];
+    assert!(report::validate(&bad, &Silent).is_err());
 }

@@ -4,9 +4,9 @@
 //! The reference here is the scenario's mechanism as written, solved by the independent
 //! Lagrange-multiplier formulation ([`crate::lagrange`]); the model under comparison is
 //! [`Scenario::analytic_model_at`] solved by virtual work (eq. 13). In every real scenario the two
-//! agree to round-off. This is the slot the Rapier simulation's measured torques take once merged
-//! (`agreement::simulation`): the check keeps its name, so that a wrong mass in the analytic model
-//! makes `validate` fail with the torque check named either way.
+//! agree to round-off. The Rapier simulation (`agreement::simulation`) is the second reference:
+//! its plant is also the mechanism as written, so a wrong mass in the analytic model makes both
+//! this check and the simulation's per-actuator torque checks fail, each named.
 
 use super::Check;
 use crate::data::Data;
@@ -16,7 +16,7 @@ use crate::lagrange;
 use crate::scenario::Scenario;
 use crate::sweep::Cell;
 
-/// Name of the torque check (shared with the simulation's torque check once merged).
+/// Name of the torque check against the Lagrange reference.
 pub const TORQUE_CHECK: &str = "torque rel. max error (analytic vs reference)";
 /// Tolerance of the relative torque error against the reference.
 pub const TORQUE_TOL: f64 = 1e-6;
@@ -70,7 +70,7 @@ pub fn checks(scenario: &Scenario, cell: &Cell) -> Vec<Check> {
             "",
             format!(
                 "{SAMPLES} samples at φ = {:.0}°, worst at t = {t:.3} s; reference: Lagrange on the \
-                 mechanism as written (simulation pending){note}",
+                 mechanism as written{note}",
                 cell.phi.to_degrees()
             ),
         )],

@@ -174,13 +174,21 @@ pub fn checks(r: &SimulationReport) -> Vec<Check> {
         .iter()
         .map(|run| run.summary.kinetic_energy.rel_max)
         .fold(0.0, f64::max);
+    let ke_boundary = runs
+        .iter()
+        .map(|run| run.summary.kinetic_energy.boundary_rel_max)
+        .fold(0.0, f64::max);
     out.push(Check::at_most(
         sc,
         "kinetic energy rel. max error",
         ke,
         t.kinetic_energy_rel,
         "",
-        "body velocities vs analytic, normalised by the peak kinetic energy",
+        format!(
+            "body velocities vs analytic over the {} samples, normalised by the peak kinetic \
+             energy; at segment boundaries {ke_boundary:.2e}",
+            t.scored.name()
+        ),
     ));
     let all_motion = std::iter::once(&r.motion).chain(&r.splits);
     let gap = all_motion

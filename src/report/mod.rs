@@ -20,6 +20,7 @@ use crate::agreement::Check;
 use crate::error::Error;
 use std::path::{Path, PathBuf};
 
+pub mod engines;
 pub mod markdown;
 pub mod plots;
 pub mod provenance;

@@ -860,9 +860,11 @@ pub fn optimum_section(rows: &[OptimumRow], settings: &Settings) -> Result<Secti
         "The orientation φ (and, for a machine with a guide, the offset δ) of least total energy \
          along the path, found by a minimiser on the analytic model — Brent's method in φ, \
          Nelder–Mead in (φ, δ) — started from the best point of a grid scan (φ every {}°, δ every \
-         {} m) within the feasible range: reachable and non-singular along the whole path. {} The \
-         optimum is then re-evaluated on the full path. The collision-free range is not applied \
-         yet (the search takes a predicate on (φ, δ) for it).",
+         {} m) within the feasible range: reachable and non-singular along the whole path, and φ inside \
+         the scenario's feasible intervals of the link-collision sweep (collision-free over the \
+         whole square with the scenario's own layers). {} The optimum is then re-evaluated on the \
+         full path. An optimum at an end of a feasible interval is the collision limit, not a \
+         stationary point of the energy.",
         num(settings.phi_step.to_degrees()),
         num(settings.delta_step),
         if settings.coarse {
@@ -1007,7 +1009,7 @@ pub fn optimum_section(rows: &[OptimumRow], settings: &Settings) -> Result<Secti
         "optimum search",
         format!(
             "grid φ step {}°, δ step {} m, Brent φ tolerance {}°, at most {} iterations, {}; \
-             feasibility: reachable and non-singular (collision-free range pending)",
+             feasibility: reachable, non-singular and collision-free (the collision sweep's feasible φ intervals)",
             num(settings.phi_step.to_degrees()),
             num(settings.delta_step),
             num(settings.phi_tol.to_degrees()),

@@ -3,29 +3,26 @@
 //! Stages (each spread over the cores with rayon, results collected in input order, so they do
 //! not depend on the thread count):
 //! 1. the analytic Table-2 sweep of every scenario;
-//! 2. per scenario: the analytic self-checks and the torque check against the reference
-//!    (`agreement::reference`; the simulation replaces the reference once merged);
-//! 3. the energy maps and energy-against-y profiles;
-//! 4. the paper comparison;
-//! 5. the optimum search.
-//!
-//! Slots for the parts built elsewhere (each builds a [`Section`] from its plain report and
-//! pushes it, its checks counting like every other):
-//! - simulation: per scenario, `simulation::validate_scenario(sc)` →
-//!   `agreement::simulation::checks(&rep)` + torque figures via [`plots::plot_series`] →
-//!   `report.scenario_mut(&sc.name).subsections.push(..)`;
-//! - collision: per scenario likewise, and its feasible φ range as the optimum search's
-//!   `admissible` predicate;
-//! - calibration: a top-level section after the paper comparison.
-//!
-//! [`plots::plot_series`]: super::plots::plot_series
+//! 2. per scenario: the analytic self-checks and the torque check of the analytic model
+//!    against the independent Lagrange formulation (`agreement::reference`);
+//! 3. per scenario: the closed-chain Rapier simulation (`simulation::validate_scenario`), scored
+//!    by `agreement::simulation`;
+//! 4. per scenario: the link-collision sweep (`collision::validate_scenario`), scored by
+//!    `agreement::collision`, and the paper's orientation claim across scenarios;
+//! 5. the energy maps and energy-against-y profiles;
+//! 6. the paper comparison, and the fitted paper machines (`scenarios/fitted/`) compared the
+//!    same way;
+//! 7. the optimum search, within each scenario's collision-free, non-singular φ intervals.
 
+use super::engines;
 use super::sections::{self, MapRun, OptimumRow};
 use super::{provenance, Assumption, Progress, Report, Section};
 use crate::agreement::{self, paper::EnergyTable};
+use crate::collision::{self, CollisionReport, PhiInterval};
 use crate::error::Error;
 use crate::optimum::{self, SearchSpace, Settings};
 use crate::scenario::Scenario;
+use crate::simulation::{self, SimulationReport};
 use crate::sweep::{self, Cell, CellResult};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -39,6 +36,9 @@ pub struct ValidateOptions {
     pub out: PathBuf,
     /// The paper's Table 2 (CSV, see [`EnergyTable::load_csv`]).
     pub paper_table: PathBuf,
+    /// The fitted paper machines written by `cargo xtask calibrate` (empty: no calibration
+    /// section).
+    pub fitted: Vec<PathBuf>,
     /// Heavier settings: the optimum search on the full path with a finer grid.
     pub full: bool,
     /// Write the report (`false`: compute and return it only).
@@ -132,13 +132,19 @@ pub fn validate(opts: &ValidateOptions, progress: &dyn Progress) -> Result<Valid
             w[0]
         )));
     }
+    let fitted: Vec<Scenario> = opts
+        .fitted
+        .iter()
+        .map(Scenario::from_file)
+        .collect::<Result<_, _>>()?;
     let paper_table = EnergyTable::load_csv(&opts.paper_table)?;
     if opts.write {
         probe_output(&opts.out)?;
     }
 
-    // 1. The sweep.
-    let jobs: Vec<(usize, Cell)> = scenarios
+    // 1. The sweep (the fitted machines' cells after the scenarios').
+    let all_scenarios: Vec<&Scenario> = scenarios.iter().chain(&fitted).collect();
+    let jobs: Vec<(usize, Cell)> = all_scenarios
         .iter()
         .enumerate()
         .flat_map(|(k, s)| sweep::cells(s).into_iter().map(move |c| (k, c)))
@@ -147,17 +153,18 @@ pub fn validate(opts: &ValidateOptions, progress: &dyn Progress) -> Result<Valid
     let swept: Vec<(usize, Cell, Result<CellResult, Error>)> = jobs
         .into_par_iter()
         .map(|(k, c)| {
-            let r = sweep::run_cell(&scenarios[k], &c);
+            let r = sweep::run_cell(all_scenarios[k], &c);
             progress.advance(1);
             (k, c, r)
         })
         .collect();
     progress.end();
     let mut per: Vec<Vec<(Cell, Result<CellResult, Error>)>> =
-        scenarios.iter().map(|_| Vec::new()).collect();
+        all_scenarios.iter().map(|_| Vec::new()).collect();
     for (k, c, r) in swept {
         per[k].push((c, r));
     }
+    let per_fitted = per.split_off(scenarios.len());
     let ok: Vec<Vec<CellResult>> = per
         .iter()
         .map(|cells| {
@@ -191,7 +198,31 @@ pub fn validate(opts: &ValidateOptions, progress: &dyn Progress) -> Result<Valid
         .collect();
     progress.end();
 
-    // 3. Energy maps and profiles.
+    // 3. The simulation (each scenario's runs are themselves spread over the cores).
+    progress.begin("simulation", scenarios.len() as u64);
+    let simulated: Vec<Result<SimulationReport, Error>> = scenarios
+        .par_iter()
+        .map(|sc| {
+            let r = simulation::validate_scenario(sc);
+            progress.advance(1);
+            r
+        })
+        .collect();
+    progress.end();
+
+    // 4. The collision sweep.
+    progress.begin("collision sweep", scenarios.len() as u64);
+    let collided: Vec<Result<CollisionReport, Error>> = scenarios
+        .par_iter()
+        .map(|sc| {
+            let r = collision::validate_scenario(sc);
+            progress.advance(1);
+            r
+        })
+        .collect();
+    progress.end();
+
+    // 5. Energy maps and profiles.
     let phis: Vec<f64> = {
         let mut v: Vec<f64> = sections::MAP_PHI_DEG
             .iter()
@@ -222,11 +253,37 @@ pub fn validate(opts: &ValidateOptions, progress: &dyn Progress) -> Result<Valid
         maps[k].push(r);
     }
 
-    // 4. The paper.
+    // 6. The paper, and the fitted machines.
     let primary = scenarios[0].accounting;
     let comparison = agreement::paper::compare(&paper_table, &all_ok, primary);
+    let fitted_ok: Vec<CellResult> = per_fitted
+        .iter()
+        .flatten()
+        .filter_map(|(_, r)| r.as_ref().ok().cloned())
+        .collect();
+    let fitted_failed: Vec<(String, String)> = fitted
+        .iter()
+        .zip(&per_fitted)
+        .flat_map(|(sc, cells)| {
+            cells.iter().filter_map(move |(c, r)| {
+                r.as_ref().err().map(|e| {
+                    (
+                        format!("{} φ {:.0}°", sc.name, c.phi.to_degrees()),
+                        e.to_string(),
+                    )
+                })
+            })
+        })
+        .collect();
+    let fitted_accounting = fitted.first().map(|f| f.accounting).unwrap_or(primary);
+    let fitted_comparison = (!fitted.is_empty())
+        .then(|| agreement::paper::compare(&paper_table, &fitted_ok, fitted_accounting));
 
-    // 5. The optimum search.
+    // 7. The optimum search, within the collision-free, non-singular φ intervals.
+    let admissible: Vec<Option<Vec<PhiInterval>>> = collided
+        .iter()
+        .map(|r| r.as_ref().ok().map(|r| r.feasible.clone()))
+        .collect();
     let settings = search_settings(opts.full);
     let searches: Vec<(usize, SearchSpace)> = scenarios
         .iter()
@@ -238,7 +295,15 @@ pub fn validate(opts: &ValidateOptions, progress: &dyn Progress) -> Result<Valid
         .into_par_iter()
         .map(|(k, sp)| {
             let sc = &scenarios[k];
-            let r = optimum::search(sc, sc.accounting, &sp, &settings, &optimum::always);
+            let r = match &admissible[k] {
+                Some(iv) => {
+                    let inside = |phi: f64, _delta: Option<f64>| {
+                        iv.iter().any(|i| phi >= i.lo - 1e-9 && phi <= i.hi + 1e-9)
+                    };
+                    optimum::search(sc, sc.accounting, &sp, &settings, &inside)
+                }
+                None => optimum::search(sc, sc.accounting, &sp, &settings, &optimum::always),
+            };
             progress.advance(1);
             (k, r)
         })
@@ -267,16 +332,34 @@ pub fn validate(opts: &ValidateOptions, progress: &dyn Progress) -> Result<Valid
         sections::scenario_assumptions(&mut sec, sc);
         sec.subsections
             .push(sections::analytic_section(sc, &per[k], checks[k].clone())?);
+        sec.subsections
+            .push(engines::simulation_section(sc, &simulated[k])?);
+        sec.subsections
+            .push(engines::collision_section(sc, &collided[k])?);
         sec.subsections.push(sections::maps_section(sc, &maps[k])?);
-        // Slot: the simulation and collision subsections of this scenario go here.
         report.sections.push(sec);
+    }
+    let collision_ok: Vec<CollisionReport> = collided
+        .iter()
+        .filter_map(|r| r.as_ref().ok().cloned())
+        .collect();
+    if let Some(s) = engines::orientation_claim_section(&collision_ok) {
+        report.sections.push(s);
     }
     report.sections.push(sections::paper_section(
         &comparison,
         &opts.paper_table.display().to_string(),
         &all_ok,
     )?);
-    // Slot: the calibration section goes here.
+    if let Some(fc) = &fitted_comparison {
+        report.sections.push(engines::fitted_section(
+            &fitted,
+            &fitted_ok,
+            &fitted_failed,
+            fc,
+            fitted_accounting,
+        ));
+    }
     let rows: Vec<OptimumRow> = scenarios
         .iter()
         .zip(found)
@@ -337,8 +420,10 @@ fn run_assumptions(opts: &ValidateOptions) -> Vec<Assumption> {
             ),
         },
         Assumption {
-            topic: "simulation solver settings".into(),
-            value: "Rapier simulation not part of this run yet (its section adds its settings)"
+            topic: "optimum search admissible range".into(),
+            value: "φ inside the scenario's feasible intervals from the collision sweep \
+                    (reachable, non-singular, collision-free over the whole square at the \
+                    scenario's own layers and guide offsets as written; δ is not re-swept)"
                 .into(),
         },
         Assumption {

@@ -2,9 +2,9 @@
 //! model, so that the harness can be shown to fail.
 //!
 //! Nothing here belongs in a real scenario. The override is applied only to the analytic model
-//! that is *compared against a reference* (the simulated plant, or until the simulation is wired
-//! in, the unmodified model evaluated by the independent Lagrange formulation); the sweep, the
-//! energy tables and every other output use the mechanism as written.
+//! that is *compared against a reference* (the simulated Rapier plant, and the unmodified model
+//! evaluated by the independent Lagrange formulation); the sweep, the energy tables and every
+//! other output use the mechanism as written.
 
 use crate::mechanism::Mechanism;
 use serde::Deserialize;

@@ -153,6 +153,44 @@ pub fn run_with_sensors(
     scenario: &str,
     sensors: Option<&CollisionSpec>,
 ) -> Result<Run, Error> {
+    run_against(
+        Models {
+            plant: model,
+            analytic: model,
+        },
+        traj,
+        samples,
+        spec,
+        kind,
+        scenario,
+        sensors,
+    )
+}
+
+/// The simulated plant and the analytic model whose torques drive and score it. They are the
+/// same mechanism except under a scenario's test-only `[test_override]`
+/// ([`crate::scenario::Scenario::analytic_model_at`]), which shows that the harness fails when
+/// the analytic model is wrong.
+#[derive(Clone, Copy, Debug)]
+pub struct Models<'a> {
+    /// The mechanism Rapier simulates (the scenario as written).
+    pub plant: &'a Mechanism,
+    /// The mechanism of the analytic reference (torques, forces, energies, kinetic energy).
+    pub analytic: &'a Mechanism,
+}
+
+/// [`run_with_sensors`] with the analytic reference computed on `models.analytic` while Rapier
+/// simulates `models.plant` (kinematics, motor targets and initial state from the plant).
+pub fn run_against(
+    models: Models<'_>,
+    traj: &Trajectory,
+    samples: usize,
+    spec: &SimulationSpec,
+    kind: RunKind,
+    scenario: &str,
+    sensors: Option<&CollisionSpec>,
+) -> Result<Run, Error> {
+    let model = models.plant;
     let dt = traj.dt;
     let total = traj.n_samples();
     let samples = samples.clamp(2, total);
@@ -170,7 +208,7 @@ pub fn run_with_sensors(
             time: s.time,
         };
         reference.push(analytic_sample(
-            model,
+            models.analytic,
             &mut data,
             &s.motion,
             at,

@@ -272,7 +272,9 @@ pub(crate) fn summarise(
             normaliser,
         }
     });
-    let kinetic_energy = error_stats(steps, Scored::All, None, |s| {
+    // Scored like the torques: at a quintic segment boundary the jerk jump moves the bodies off
+    // the analytic velocities by O(dt) for a step (reported separately as the boundary error).
+    let kinetic_energy = error_stats(steps, scored, None, |s| {
         (s.kinetic_energy_analytic, s.kinetic_energy)
     });
     let mut gap = Extreme {

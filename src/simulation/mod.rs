@@ -47,7 +47,7 @@ pub mod measure;
 pub mod sensors;
 
 pub use build::Actuation;
-pub use drive::{run, run_with_sensors};
+pub use drive::{run, run_against, run_with_sensors, Models};
 pub use measure::{EnergyComparison, ErrorStats, Extreme, RunSummary, Step};
 pub use sensors::{SensorAgreement, SensorDisagreement};
 
@@ -221,6 +221,9 @@ fn split_conditioning(
 pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error> {
     let spec = &scenario.simulation;
     let model = &scenario.mechanism;
+    // The reference the plant is scored against; differs from `model` only under a test-only
+    // override.
+    let analytic = scenario.analytic_model_at(None)?;
     let traj = trajectory(scenario)?;
     let dt = traj.dt;
     let n = samples_for(spec.duration, dt).min(traj.n_samples());
@@ -244,7 +247,18 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
             // the same poses.
             let sensors =
                 (spec.sensors && kind == RunKind::MotionDriven).then_some(&scenario.collision);
-            run_with_sensors(model, &traj, samples, spec, kind, &scenario.name, sensors)
+            run_against(
+                Models {
+                    plant: model,
+                    analytic: &analytic,
+                },
+                &traj,
+                samples,
+                spec,
+                kind,
+                &scenario.name,
+                sensors,
+            )
         })
         .collect();
     // In order, so the reported error is the same whatever the thread count.

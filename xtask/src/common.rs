@@ -12,6 +12,9 @@ pub enum Outcome {
     Failed,
 }
 
+/// Folder of the fitted paper machines written by `cargo xtask calibrate`.
+pub const FITTED_DIR: &str = "scenarios/fitted";
+
 /// The bundled scenarios: every `scenarios/*.toml`, sorted by name.
 pub fn bundled() -> Result<Vec<PathBuf>> {
     let dir = Path::new("scenarios");

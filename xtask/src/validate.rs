@@ -24,6 +24,13 @@ pub struct Args {
     /// Heavier settings: the optimum search on the full path with a finer grid (about 100 s on 2 cores).
     #[arg(long)]
     full: bool,
+    /// Fitted paper machines to compare with the paper (files or globs; default with the
+    /// default suite: scenarios/fitted/*.toml, written by `cargo xtask calibrate`).
+    #[arg(long = "fitted")]
+    fitted: Vec<String>,
+    /// Leave the fitted machines (the calibration section) out.
+    #[arg(long, conflicts_with = "fitted")]
+    no_fitted: bool,
     /// Print only failing checks and the summary (also when stdout is not a terminal); no
     /// progress bars.
     #[arg(long)]
@@ -79,10 +86,20 @@ impl Progress for Bars {
 /// Runs everything, prints one line per check, writes the report.
 pub fn run(a: Args) -> Result<Outcome> {
     let quiet = a.quiet || !std::io::stdout().is_terminal();
+    let fitted = if a.no_fitted {
+        Vec::new()
+    } else if !a.fitted.is_empty() {
+        common::resolve(&a.fitted)?
+    } else if a.scenarios.is_empty() && std::path::Path::new(common::FITTED_DIR).is_dir() {
+        common::resolve(&[format!("{}/*.toml", common::FITTED_DIR)])?
+    } else {
+        Vec::new()
+    };
     let opts = ValidateOptions {
         scenarios: common::resolve(&a.scenarios)?,
         out: a.out,
         paper_table: a.paper_table,
+        fitted,
         full: a.full,
         write: true,
     };
