@@ -21,7 +21,8 @@ use crate::sweep::CellResult;
 use crate::tables::fmt;
 
 /// Most points of a plotted time series (longer runs are binned: the torque curves keep each
-/// bin's first sample, the error trace each bin's largest-magnitude error, so no spike is lost).
+/// bin's first sample, the error trace each bin's largest-magnitude interior error, so no spike
+/// is lost).
 pub const MAX_PLOT_POINTS: usize = 600;
 
 /// Name of the check that fails when the simulation of a scenario could not run.
@@ -47,7 +48,8 @@ fn bins(n: usize) -> Vec<std::ops::Range<usize>> {
 }
 
 /// One plotted run: time, per actuator analytic and measured torque (bin's first sample) and
-/// relative error (bin's largest magnitude), normalised by the actuator's peak analytic torque.
+/// relative error (bin's largest magnitude over its interior samples, NaN for a bin of boundary
+/// samples only: left out of the figure), normalised by the actuator's peak analytic torque.
 struct Plotted {
     t: Vec<f64>,
     analytic: Vec<Vec<f64>>,
@@ -103,8 +105,15 @@ fn plotted(run: &Run) -> Plotted {
                 .map(|r| {
                     run.steps[r.clone()]
                         .iter()
+                        .filter(|s| !s.boundary)
                         .map(|s| (s.tau_measured[i] - s.tau_analytic[i]) / peak[k])
-                        .fold(0.0, |a: f64, e| if e.abs() > a.abs() { e } else { a })
+                        .fold(f64::NAN, |a: f64, e| {
+                            if a.is_nan() || e.abs() > a.abs() {
+                                e
+                            } else {
+                                a
+                            }
+                        })
                 })
                 .collect(),
         );
@@ -122,7 +131,12 @@ fn plotted_csv(run_label: &str, p: &Plotted, w: &mut csv::Writer<Vec<u8>>) -> Re
                 (leg + 1).to_string(),
                 fmt(p.analytic[j][k]),
                 fmt(p.measured[j][k]),
-                fmt(p.error[j][k]),
+                // A bin of boundary samples only has no interior error: left empty.
+                if p.error[j][k].is_finite() {
+                    fmt(p.error[j][k])
+                } else {
+                    String::new()
+                },
             ])
             .map_err(csv_err)?;
         }
@@ -322,7 +336,7 @@ pub fn simulation_section(
         "actuator",
         "tau_analytic",
         "tau_measured",
-        "rel_error",
+        "rel_error_interior",
     ])
     .map_err(|e| Error::Invalid(format!("csv: {e}")))?;
     for run in &scoring {
@@ -341,8 +355,9 @@ pub fn simulation_section(
         s.figure(
             format!("{slug}/{stem}.svg"),
             format!(
-                "{}: analytic vs measured actuator torque, run {}; error trace beneath \
-                 (binned to ≤ {MAX_PLOT_POINTS} points, each bin's largest error kept)",
+                "{}: analytic vs measured actuator torque, run {}; beneath, the error over the \
+                 interior samples (binned to ≤ {MAX_PLOT_POINTS} points, each bin's largest \
+                 error kept; boundary samples are left out and scored separately)",
                 sc.name,
                 run.kind.label()
             ),
