@@ -2,7 +2,7 @@
 
 use crate::common::{self, Outcome};
 use anyhow::{Context, Result};
-use pkm_harness::agreement::{self, Check};
+use pkm_harness::agreement;
 use pkm_harness::collision::{self, CollisionReport, PhiInterval};
 use pkm_harness::tables;
 use std::path::PathBuf;
@@ -113,29 +113,6 @@ fn print_report(r: &CollisionReport) {
     );
 }
 
-fn print_checks(checks: &[Check]) -> bool {
-    let mut ok = true;
-    for c in checks {
-        let pass = c.passed();
-        ok &= pass;
-        println!(
-            "  [{}] {} {}: {} (tol {}{}) — {}",
-            if pass { "pass" } else { "FAIL" },
-            c.scenario,
-            c.name,
-            c.value,
-            c.tolerance,
-            if c.unit.is_empty() {
-                String::new()
-            } else {
-                format!(" {}", c.unit)
-            },
-            c.detail
-        );
-    }
-    ok
-}
-
 /// Runs the sweep on each scenario, prints the feasible φ intervals and the checks, and writes
 /// `<out>/<scenario>.csv` and one SVG per limiting pair.
 pub fn run(a: Args) -> Result<Outcome> {
@@ -168,13 +145,13 @@ pub fn run(a: Args) -> Result<Outcome> {
                 .collect::<Vec<_>>()
                 .join(", ")
         );
-        ok &= print_checks(&agreement::collision::checks(&r));
+        ok &= common::print_checks(&agreement::collision::checks(&r));
         reports.push(r);
     }
     let claims = agreement::collision::claim_checks(&reports);
     if !claims.is_empty() {
         println!("paper:");
-        ok &= print_checks(&claims);
+        ok &= common::print_checks(&claims);
     }
     Ok(if ok { Outcome::Passed } else { Outcome::Failed })
 }

@@ -1,6 +1,7 @@
 //! Helpers shared by the subcommands: scenario selection and outcomes.
 
 use anyhow::{bail, Context, Result};
+use pkm_harness::agreement::Check;
 use pkm_harness::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
@@ -101,4 +102,29 @@ pub fn load(args: &[String]) -> Result<Vec<Scenario>> {
         .iter()
         .map(|p| Scenario::from_file(p).map_err(anyhow::Error::from))
         .collect()
+}
+
+/// Prints one line per check (verdict, scenario, name, value, tolerance, detail); whether all
+/// passed.
+pub fn print_checks(checks: &[Check]) -> bool {
+    let mut ok = true;
+    for c in checks {
+        let pass = c.passed();
+        ok &= pass;
+        println!(
+            "  [{}] {} {}: {:.3e} (tol {:.1e}{}) — {}",
+            if pass { "pass" } else { "FAIL" },
+            c.scenario,
+            c.name,
+            c.value,
+            c.tolerance,
+            if c.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", c.unit)
+            },
+            c.detail
+        );
+    }
+    ok
 }

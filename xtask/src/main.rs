@@ -8,6 +8,7 @@ mod calibrate;
 mod collisions;
 mod common;
 mod energy;
+mod simulate;
 mod torques;
 mod validate;
 
@@ -32,6 +33,8 @@ enum Cmd {
     Torques(torques::Args),
     /// Analytic Table-2 sweep: total energy per (scenario, φ, δ) under every accounting.
     Energy(energy::Args),
+    /// Closed-chain Rapier simulation: its checks and the full analytic-vs-measured time series.
+    Simulate(simulate::Args),
     /// Link-collision sweep over the orientation φ: feasible φ intervals and drawings.
     Collisions(collisions::Args),
     /// Fit the parameters the paper omits to its Table 2, and test the fit on held-out cells.
@@ -44,6 +47,7 @@ fn main() -> ExitCode {
         Cmd::Validate(a) => validate::run(a),
         Cmd::Torques(a) => torques::run(a),
         Cmd::Energy(a) => energy::run(a),
+        Cmd::Simulate(a) => simulate::run(a),
         Cmd::Collisions(a) => collisions::run(a),
         Cmd::Calibrate(a) => calibrate::run(a),
     };

@@ -143,3 +143,32 @@ fn help_documents_the_flags() {
         assert!(s.contains(f), "{f} missing from --help: {s}");
     }
 }
+
+#[test]
+fn simulate_writes_the_series_and_fails_on_a_wrong_mass() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("s");
+    let o = xtask(&[
+        "simulate",
+        "--scenario",
+        "tests/data/small.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stdout));
+    let csv = std::fs::read_to_string(out.join("small_series.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with("run,t,sample,boundary,tau_analytic_1,tau_measured_1"));
+    // One row per sample of each run: the motion-driven and the open-loop run.
+    assert!(csv.lines().any(|l| l.starts_with("motion,")));
+    assert!(csv.lines().any(|l| l.starts_with("open-loop,")));
+    let o = xtask(&[
+        "simulate",
+        "--scenario",
+        "tests/data/small_wrong_mass.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
+    assert!(text(&o.stdout).contains("[FAIL] small_wrong_mass actuator 1 torque rel. max error"));
+}
