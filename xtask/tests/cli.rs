@@ -139,8 +139,22 @@ fn help_documents_the_flags() {
     let o = xtask(&["validate", "--help"]);
     assert_eq!(o.status.code(), Some(0));
     let s = text(&o.stdout);
-    for f in ["--scenario", "--out", "--quiet", "--full", "--paper-table"] {
+    for f in [
+        "--scenario",
+        "--out",
+        "--quiet",
+        "--full",
+        "--paper-table",
+        "--fitted",
+        "--no-fitted",
+    ] {
         assert!(s.contains(f), "{f} missing from --help: {s}");
+    }
+    // Every subcommand answers --help.
+    for sub in ["torques", "energy", "simulate", "collisions", "calibrate"] {
+        let o = xtask(&[sub, "--help"]);
+        assert_eq!(o.status.code(), Some(0), "{sub} --help");
+        assert!(text(&o.stdout).contains("Usage:"), "{sub} --help");
     }
 }
 
