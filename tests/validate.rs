@@ -366,11 +366,11 @@ fn paper_table() -> EnergyTable {
 
 #[test]
 fn paper_claims_hold_on_the_papers_own_table() {
-    // The paper states its claims from its own Table 2: all four must hold on it.
+    // The paper states its claims from its own Table 2: all five must hold on it.
     let t = paper_table();
     assert_eq!(t.cells.len(), 72);
     let claims = paper::claims(&t);
-    assert_eq!(claims.len(), 4);
+    assert_eq!(claims.len(), 5);
     for c in &claims {
         let ch = c
             .outcome
@@ -431,6 +431,16 @@ fn paper_claims_can_fail() {
     let c2 = claims[1].outcome.as_ref().unwrap();
     assert!(!c2.passed());
     assert!((c2.value - 7.0 / 6.8856).abs() < 1e-12);
+    // δ = 0.3 m made cheapest at φ = 0: the δ = −0.3 claim fails there, and only there.
+    let mut t2 = t.clone();
+    for c in &mut t2.cells {
+        if c.manipulator == "prrr_2rrr" && c.phi_deg == 0.0 && c.delta == Some(0.3) {
+            c.energy = 1.0;
+        }
+    }
+    let c4 = paper::claims(&t2)[3].outcome.clone().unwrap();
+    assert!(!c4.passed() && c4.value == 1.0, "{c4:?}");
+    assert!(c4.detail.contains("0°: δ = 0.3 m"), "{}", c4.detail);
     // One architecture only: the optimal-φ claim cannot be evaluated (not a silent pass).
     let only3 = EnergyTable {
         cells: t
@@ -441,6 +451,7 @@ fn paper_claims_can_fail() {
             .collect(),
     };
     assert!(paper::claims(&only3)[3].outcome.is_err());
+    assert!(paper::claims(&only3)[4].outcome.is_err());
 }
 
 fn fake_results(t: &EnergyTable, scale: [f64; 4]) -> Vec<CellResult> {
@@ -490,7 +501,7 @@ fn a_run_that_is_the_paper_times_a_constant_matches_its_pattern_exactly() {
         assert!((f.spearman.unwrap() - 1.0).abs() < 1e-12);
         assert!((f.median_ratio.unwrap() - k).abs() < 1e-12);
         assert!(f.rms_log_normalised.unwrap() < 1e-12);
-        assert_eq!((f.claims_held, f.claims_evaluated), (4, 4));
+        assert_eq!((f.claims_held, f.claims_evaluated), (5, 5));
     }
     assert!(cmp
         .checks()

@@ -356,7 +356,7 @@ fn cell_label(c: &TableCell) -> String {
     }
 }
 
-/// The paper's four qualitative claims, evaluated on `table` (`who` names it in details).
+/// The paper's five qualitative claims, evaluated on `table`.
 pub fn claims(table: &EnergyTable) -> Vec<Claim> {
     let mut out = Vec::new();
     let positive = |cs: &[&TableCell]| cs.iter().all(|c| c.energy > 0.0);
@@ -511,7 +511,61 @@ pub fn claims(table: &EnergyTable) -> Vec<Claim> {
         },
     });
 
-    // 4. The energy-optimal φ differs between architectures.
+    // 4. δ = −0.3 m is the (P)RRR+2RRR's best offset (the most negative of the grid), at every φ.
+    let statement = "the (P)RRR+2RRR needs the least energy at δ = −0.3 m, at every φ";
+    let mut pphis: Vec<f64> = cp.iter().map(|c| c.phi_deg).collect();
+    pphis.sort_by(f64::total_cmp);
+    pphis.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    let best_delta: Vec<(f64, Option<f64>)> = pphis
+        .iter()
+        .filter_map(|&p| {
+            cp.iter()
+                .filter(|c| (c.phi_deg - p).abs() < 1e-6 && c.delta.is_some())
+                .fold(None, |acc: Option<&TableCell>, x| match acc {
+                    Some(a) if a.energy <= x.energy => Some(a),
+                    _ => Some(x),
+                })
+                .map(|c| (p, c.delta))
+        })
+        .collect();
+    let has_target = cp
+        .iter()
+        .any(|c| c.delta.is_some_and(|d| (d + 0.3).abs() < 1e-9));
+    out.push(Claim {
+        id: "prrr_best_delta_minus_0_3",
+        statement,
+        outcome: if best_delta.is_empty() || !has_target {
+            Err("needs (P)RRR+2RRR cells including δ = −0.3 m".into())
+        } else if !positive(&cp) {
+            Err("energies are not positive under this accounting".into())
+        } else {
+            let misses: Vec<String> = best_delta
+                .iter()
+                .filter(|(_, d)| !d.is_some_and(|d| (d + 0.3).abs() < 1e-9))
+                .map(|(p, d)| format!("{}: δ = {} m", deg(*p), d.unwrap_or(f64::NAN)))
+                .collect();
+            Ok(Check::at_most(
+                "paper",
+                statement,
+                misses.len() as f64,
+                0.0,
+                "angles",
+                if misses.is_empty() {
+                    format!("δ = −0.3 m lowest at all {} angles", best_delta.len())
+                } else {
+                    format!(
+                        "best δ elsewhere at {} of {} angles: {}",
+                        misses.len(),
+                        best_delta.len(),
+                        misses.join(", ")
+                    )
+                },
+            )
+            .finding())
+        },
+    });
+
+    // 5. The energy-optimal φ differs between architectures.
     let statement = "the energy-optimal φ differs between architectures";
     let optima: Vec<(&str, &TableCell)> = [(REFERENCE_COLUMN, &c3), (FOUR_RRR, &c4), (PRRR, &cp)]
         .into_iter()
