@@ -125,12 +125,14 @@ pub struct SimulationSpec {
     pub open_loop_horizon: f64,
     /// Tolerance on the relative RMS torque error of every actuator over the scored samples
     /// (normalised by that actuator's peak |analytic torque|). Default 2e-5: measured 2.1e-6
-    /// (3RRR, (P)RRR+2RRR); a 4RRR's split torques reach 6.2e-5, so its scenario sets 2e-4.
+    /// (3RRR, (P)RRR+2RRR); a 4RRR's split torques reach 6.2e-5 at 1 ms, so its scenario runs at
+    /// dt = 0.5 ms (1.46e-5) and sets 5e-5.
     pub torque_rel_rms: f64,
     /// Tolerance on the relative max torque error. Default 1e-4 (the target at dt =
     /// 1 ms): measured 3.4e-6 (3RRR) and 4.2e-6 ((P)RRR+2RRR). NOT MET by a 4RRR's individual
-    /// torques: 2.1e-4 (rotation feeding leg 4, leg 2's torque, 11 ms after a boundary, PGS
-    /// residual); its scenario sets 5e-4.
+    /// torques at 1 ms: 2.1e-4 (rotation feeding leg 4, leg 2's torque, 11 ms after a boundary,
+    /// PGS residual), and an O(dt²) floor of 1.07e-4 even with converged PGS; its scenario runs
+    /// at dt = 0.5 ms with 1536 split sweeps (2.7e-5) and keeps this default.
     pub torque_rel_max: f64,
     /// Tolerance on the relative max torque error over the boundary samples. Default 5e-2:
     /// measured 8.9e-3 (3RRR), 2.9e-2 (4RRR split runs); O(dt), the quintic's jerk jump.
