@@ -4,8 +4,8 @@
 use nalgebra::{Vector2, Vector3};
 use pkm_harness::collision::engine::EngineBodies;
 use pkm_harness::collision::geometry::{
-    convex_hull, point_segment_distance, segment_polygon_distance, segment_segment_distance,
-    segments_intersect, Rounded,
+    convex_hull, core_penetration, point_segment_distance, segment_polygon_distance,
+    segment_segment_distance, segments_intersect, Rounded,
 };
 use pkm_harness::collision::shapes::{self, Body, Pair};
 use pkm_harness::collision::{self, layers};
@@ -555,4 +555,185 @@ fn sensor_specs_place_the_engine_shapes_on_simulation_bodies() {
             );
         }
     }
+}
+
+#[test]
+fn penetration_depth_hand_solved_and_shortest() {
+    // A plus: the horizontal core (−1, 0)–(1, 0) and the vertical (0, −0.5)–(0, 2). Their
+    // Minkowski difference is a parallelogram whose nearest edge is 0.5 from the origin (the
+    // vertical segment's lower end above the horizontal line), so the cores need 0.5 to part.
+    let (a, b) = ([v(-1., 0.), v(1., 0.)], [v(0., -0.5), v(0., 2.)]);
+    assert!((core_penetration(&a, &b) - 0.5).abs() < EPS);
+    // Grown by 0.1 each: 0.7. Touching capsules: 0; apart by 0.05 between cores: 0.15.
+    let h = Rounded::capsule(a[0], a[1], 0.1);
+    assert!((h.penetration(&Rounded::capsule(b[0], b[1], 0.1)) - 0.7).abs() < EPS);
+    assert_eq!(
+        h.penetration(&Rounded::capsule(v(0., 0.2), v(0., 1.), 0.1)),
+        0.0
+    );
+    assert!((h.penetration(&Rounded::capsule(v(0., 0.05), v(0., 1.), 0.1)) - 0.15).abs() < EPS);
+    // Shortest: moving the vertical capsule by 0.7 + 1e-9 straight up separates the two; by
+    // 0.7 − 1e-6 in any of 720 directions it still overlaps.
+    let moved = |d: Vector2<f64>| Rounded::capsule(b[0] + d, b[1] + d, 0.1);
+    assert!(h.distance(&moved(v(0., 0.7 + 1e-9))) > 0.0);
+    for k in 0..720 {
+        let t = (k as f64 * 0.5).to_radians();
+        let d = v(t.cos(), t.sin()) * (0.7 - 1e-6);
+        assert!(
+            h.distance(&moved(d)) <= 0.0,
+            "direction {}°",
+            k as f64 * 0.5
+        );
+    }
+    // A segment inside a square 0.2 from its right edge, 1.8 from its left: 0.2 (exact SAT).
+    let square = [v(-1., -1.), v(1., -1.), v(1., 1.), v(-1., 1.)];
+    assert!((core_penetration(&[v(0.8, -2.), v(0.8, 2.)], &square) - 0.2).abs() < EPS);
+    // Sliding one capsule across another, the depth keeps growing past the point where the
+    // centre lines meet (−distance would stay at r₁ + r₂ = 0.2 from there on).
+    let depth_at = |y: f64| h.penetration(&Rounded::capsule(v(0., y), v(0., y + 3.), 0.1));
+    let ys = [0.3, 0.15, 0.0, -0.2, -0.4];
+    let depths: Vec<f64> = ys.iter().map(|&y| depth_at(y)).collect();
+    assert!(depths.windows(2).all(|w| w[1] > w[0]), "{depths:?}");
+    assert!((depths[0] - 0.0).abs() < EPS && (depths[4] - 0.6).abs() < EPS);
+}
+
+#[test]
+fn least_shared_weight_on_hand_made_graphs() {
+    // A triangle of conflicts 0-1, 1-2, 0-2 weighted 3, 1, 2: two layers must leave one edge
+    // on a level, the lightest (1-2); three separate all; one leaves all three (6).
+    let pairs = [(0, 1), (1, 2), (0, 2), (2, 3)];
+    let (tri, w) = (0b0111, [3.0, 1.0, 2.0, 5.0]);
+    let (l, x) = layers::least_shared_weight(4, &pairs, tri, &w, 2, 1000).unwrap();
+    assert_eq!(x, 1.0);
+    assert_eq!(l[1], l[2]);
+    assert_ne!(l[0], l[1]);
+    assert_eq!(
+        layers::least_shared_weight(4, &pairs, tri, &w, 3, 1000)
+            .unwrap()
+            .1,
+        0.0
+    );
+    assert_eq!(
+        layers::least_shared_weight(4, &pairs, tri, &w, 1, 1000)
+            .unwrap()
+            .1,
+        6.0
+    );
+    // Pair 2-3 is not a conflict: its weight never counts. Too many assignments: None.
+    assert_eq!(
+        layers::least_shared_weight(4, &pairs, 0b1000, &w, 1, 1000)
+            .unwrap()
+            .1,
+        5.0
+    );
+    assert_eq!(
+        layers::least_shared_weight(4, &pairs, 0, &w, 1, 1000)
+            .unwrap()
+            .1,
+        0.0
+    );
+    assert!(layers::least_shared_weight(4, &pairs, tri, &w, 2, 3).is_none());
+}
+
+#[test]
+fn verdict_one_extra_layer_fixes_the_crossed_legs() {
+    // The pose built to collide: only the crossed distal links meet (the scenario's layers are
+    // ignored: the verdict searches its own assignment).
+    let s = crossed(-1, "");
+    let h = 0.07f64.sqrt();
+    let mut spec = s.collision.clone();
+    spec.max_layers = 1;
+    let one = collision::layered_verdict(&s.mechanism, &spec, &[Vector3::zeros()]).unwrap();
+    assert_eq!(one.conflicts, vec![D01]);
+    assert_eq!(one.layers_needed, 2);
+    assert!(!one.feasible());
+    // Graded by the penetration: the other distal's far end lies h from each centre line, its
+    // elbow h/2 (the lines are 0.4 long and cross at 2h/3), so the centre lines part after h/2,
+    // the capsules after h/2 + 2 × 0.015.
+    assert!(
+        (one.violation - (h / 2.0 + 0.03)).abs() < 1e-12,
+        "{}",
+        one.violation
+    );
+    // One more level separates them: violation 0, the two distal links on different levels.
+    spec.max_layers = 2;
+    let two = collision::layered_verdict(&s.mechanism, &spec, &[Vector3::zeros()]).unwrap();
+    assert!(two.feasible());
+    assert_eq!(two.violation, 0.0);
+    let n = 3;
+    assert_ne!(
+        two.assignment[Body::Distal(0).index(n)],
+        two.assignment[Body::Distal(1).index(n)]
+    );
+    // Built that way (the assignment as the scenario's layers), the sweep agrees: no collision.
+    let l = &two.assignment;
+    let layers = format!(
+        "proximal_layers = {:?}\ndistal_layers = {:?}\nplatform_layer = {}",
+        &l[..n],
+        &l[n..2 * n],
+        l[2 * n]
+    );
+    let r = collision::validate_scenario(&crossed(-1, &layers)).unwrap();
+    let home = r.rows.iter().find(|row| row.phi.abs() < 1e-12).unwrap();
+    assert_eq!(home.colliding, 0);
+    // The point-symmetric legs: their distal links clear (h − 0.03 apart), and only leg 3's
+    // distal link, rising from below, meets leg 2's (now below the axis); an unreachable pose
+    // is skipped and counted.
+    let clear = crossed(1, "");
+    let far = Vector3::new(5.0, 0.0, 0.0);
+    let c = collision::layered_verdict(&clear.mechanism, &spec, &[Vector3::zeros(), far]).unwrap();
+    let d12 = Pair {
+        a: Body::Distal(1),
+        b: Body::Distal(2),
+    };
+    assert_eq!(c.conflicts, vec![d12]);
+    assert_eq!((c.layers_needed, c.violation), (2, 0.0));
+    assert_eq!((c.poses, c.unreachable), (2, 1));
+}
+
+#[test]
+fn verdict_over_the_bundled_3rrr_needs_three_levels_for_the_whole_range() {
+    // The bundled 3RRR over its 11 × 11 grid at φ = 0°, 10°, …, 90°: one build must serve every
+    // orientation, so the conflicts of all of them count together (the sweep's own result:
+    // three levels for [0°, 90°], the distal links each on its own).
+    let s = bundled("3rrr");
+    let (positions, n_grid) = collision::sweep::positions(&s).unwrap();
+    let poses_at = |deg: f64| -> Vec<Vector3<f64>> {
+        positions[..n_grid]
+            .iter()
+            .map(|p| Vector3::new(p.x, p.y, deg.to_radians()))
+            .collect()
+    };
+    let all: Vec<Vector3<f64>> = (0..=9).flat_map(|k| poses_at(10.0 * k as f64)).collect();
+    let v = collision::layered_verdict(&s.mechanism, &s.collision, &all).unwrap();
+    assert_eq!(s.collision.max_layers, 3);
+    assert_eq!(v.layers_needed, 3);
+    assert_eq!(v.violation, 0.0);
+    let distal = |i, j| Pair {
+        a: Body::Distal(i),
+        b: Body::Distal(j),
+    };
+    assert_eq!(v.conflicts, vec![distal(0, 1), distal(0, 2), distal(1, 2)]);
+    // The sweep's single-level band around 0° reaches 50°: there one level suffices.
+    let low = collision::layered_verdict(&s.mechanism, &s.collision, &poses_at(40.0)).unwrap();
+    assert_eq!((low.layers_needed, low.violation), (1, 0.0));
+    // With two levels allowed the triangle cannot be separated: the violation is the least
+    // depth of the three pairs (the one left on a shared level), and positive.
+    let mut two = s.collision.clone();
+    two.max_layers = 2;
+    let mut o = collision::Overlaps::new(3).unwrap();
+    o.add(&s.mechanism, &two, &all).unwrap();
+    let v2 = o.verdict(2);
+    let least = o
+        .depth
+        .iter()
+        .copied()
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    assert!(!v2.feasible() && v2.violation > 0.0);
+    assert!(
+        (v2.violation - least).abs() < 1e-15,
+        "{} vs {least}",
+        v2.violation
+    );
 }

@@ -218,6 +218,9 @@ pub struct FitReport {
     pub final_seconds: f64,
     /// Held-out prediction under every guide choice (only when the (P)RRR+2RRR is held out).
     pub guide_sensitivity: Vec<GuideChoice>,
+    /// The collision check's verdict per machine at the fitted point, over every cell of the
+    /// grid (empty when the constraints hold no check).
+    pub collision: Vec<objective::CollisionAtFit>,
 }
 
 /// Everything a calibration run found, as plain data.
@@ -841,6 +844,7 @@ fn analyse(
         screen_error,
         final_seconds,
         guide_sensitivity,
+        collision: obj.collision_at(&p, &d),
         fit,
     })
 }

@@ -16,7 +16,8 @@
 //! the model, not of the data) reachable — checked exactly, since the farthest point of a square
 //! from a base joint is a corner — and non-singular with a margin on a pose grid (the analytic
 //! model's [`conditioning`](crate::kinematics::conditioning)); optionally collision-free through
-//! a [`CollisionCheck`] hook.
+//! a [`CollisionCheck`] hook, asked once per machine over all its cells (one build of a machine
+//! serves every φ and δ), its value added to the singularity excess before the common factor 10.
 //!
 //! **Held-out cells.** An [`Objective`] copies the paper energies of the masked cells only, at
 //! construction; no other paper value is ever read.
@@ -34,21 +35,68 @@ use nalgebra::{Vector2, Vector3};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
-/// A collision verdict for the calibration (the collision module's sweep is the intended
-/// implementation; the default search leaves it unset).
+/// A collision verdict for the calibration, one per machine: the collision module's layered
+/// verdict is the intended implementation (that module is a layer below this one, so the command
+/// line wires it in; the default constraints leave it unset).
 pub trait CollisionCheck: Send + Sync {
-    /// How far `mechanism` is from collision-free along `raster` (0 = collision-free; a positive
-    /// value grows with the violation, e.g. the largest penetration depth in m).
-    fn violation(&self, machine: Machine, mechanism: &Mechanism, raster: &Raster) -> f64;
+    /// How far `machine` is from collision-free over `cells`: the mechanism and raster of each of
+    /// the machine's grid cells (one per φ, and per δ for a guided machine; the penalty passes
+    /// them once every cell passed the reach check, poses a leg cannot reach are the check's to
+    /// skip). One build of the machine serves them all. 0 = collision-free; a positive finite
+    /// value grows with the violation (e.g. a penetration depth relative to a link width).
+    fn violation(&self, machine: Machine, cells: &[(Mechanism, Raster)]) -> f64;
+
+    /// The check and its settings in a phrase, for the report.
+    fn describe(&self) -> String {
+        "set (no description given)".into()
+    }
+
+    /// Details of the verdict for `machine` over `cells` for the report (e.g. the layers
+    /// needed), or `None`.
+    fn detail(&self, _machine: Machine, _cells: &[(Mechanism, Raster)]) -> Option<String> {
+        None
+    }
 }
 
 impl<F> CollisionCheck for F
 where
-    F: Fn(Machine, &Mechanism, &Raster) -> f64 + Send + Sync,
+    F: Fn(Machine, &[(Mechanism, Raster)]) -> f64 + Send + Sync,
 {
-    fn violation(&self, machine: Machine, mechanism: &Mechanism, raster: &Raster) -> f64 {
-        self(machine, mechanism, raster)
+    fn violation(&self, machine: Machine, cells: &[(Mechanism, Raster)]) -> f64 {
+        self(machine, cells)
     }
+}
+
+/// The `grid × grid` poses (at least 2 × 2, corners included) over the square of `raster` at its
+/// orientation, row by row from the lower left: the poses the singularity check (and the
+/// collision check) visit.
+pub fn grid_poses(raster: &Raster, grid: usize) -> Vec<Vector3<f64>> {
+    let g = grid.max(2);
+    let mut out = Vec::with_capacity(g * g);
+    for iy in 0..g {
+        for ix in 0..g {
+            let fx = ix as f64 / (g - 1) as f64 - 0.5;
+            let fy = iy as f64 / (g - 1) as f64 - 0.5;
+            out.push(Vector3::new(
+                raster.centre.x + fx * raster.side,
+                raster.centre.y + fy * raster.side,
+                raster.phi,
+            ));
+        }
+    }
+    out
+}
+
+/// The collision check's verdict on one machine at a fitted point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CollisionAtFit {
+    /// The machine.
+    pub machine: Machine,
+    /// Its violation (0 = collision-free); `None` when the mechanism of some cell of the machine
+    /// cannot be built (the check is not run then).
+    pub violation: Option<f64>,
+    /// The check's details, if it gives any.
+    pub detail: Option<String>,
 }
 
 /// Feasibility constraints of the fit.
@@ -63,7 +111,8 @@ pub struct Constraints {
     pub grid: usize,
     /// Relative margin on the reach `l1 + l2` (a pose needs `|A B| ≤ (1 − margin)(l1 + l2)`).
     pub reach_margin: f64,
-    /// Optional collision verdict (unset by default).
+    /// Optional collision verdict (unset by default; `cargo xtask calibrate` sets the collision
+    /// module's layered verdict, `crate::collision::verdict`).
     pub collision: Option<Arc<dyn CollisionCheck>>,
 }
 
@@ -323,6 +372,9 @@ impl Objective {
         let mut reach_excess = 0.0;
         let mut soft = 0.0;
         let mut ok = true;
+        // The reachable cells of each machine, for the collision check (one verdict per machine:
+        // one build serves every φ and δ).
+        let mut per_machine: Vec<(Machine, Vec<(Mechanism, Raster)>)> = Vec::new();
         for cell in self.grid.iter().filter(|g| block.contains(g.machine)) {
             let model = match self.template.mechanism(cell.machine, p, d, cell.delta) {
                 Ok(m) => m,
@@ -349,33 +401,68 @@ impl Objective {
                 continue;
             }
             let mut data = Data::new(&model);
-            let g = c.grid.max(2);
-            for iy in 0..g {
-                for ix in 0..g {
-                    let fx = ix as f64 / (g - 1) as f64 - 0.5;
-                    let fy = iy as f64 / (g - 1) as f64 - 0.5;
-                    let pos = Vector3::new(
-                        raster.centre.x + fx * raster.side,
-                        raster.centre.y + fy * raster.side,
-                        raster.phi,
-                    );
-                    if kinematics::position(&model, &mut data, &pos).is_err() {
-                        soft += 1.0;
-                        continue;
-                    }
-                    let k = kinematics::conditioning(&model, &data);
-                    soft += (1.0 - k.leg / c.leg_min).max(0.0).powi(2);
-                    soft += (1.0 - k.parallel / c.parallel_min).max(0.0).powi(2);
+            for pos in grid_poses(&raster, c.grid) {
+                if kinematics::position(&model, &mut data, &pos).is_err() {
+                    soft += 1.0;
+                    continue;
+                }
+                let k = kinematics::conditioning(&model, &data);
+                soft += (1.0 - k.leg / c.leg_min).max(0.0).powi(2);
+                soft += (1.0 - k.parallel / c.parallel_min).max(0.0).powi(2);
+            }
+            if c.collision.is_some() {
+                match per_machine.iter_mut().find(|(m, _)| *m == cell.machine) {
+                    Some((_, v)) => v.push((model, raster)),
+                    None => per_machine.push((cell.machine, vec![(model, raster)])),
                 }
             }
-            if let Some(col) = &c.collision {
-                soft += col.violation(cell.machine, &model, &raster).max(0.0);
+        }
+        if let (true, Some(col)) = (ok, &c.collision) {
+            for (m, cells) in &per_machine {
+                soft += col.violation(*m, cells).max(0.0);
             }
         }
         if !ok {
             return (INFEASIBLE * (1.0 + reach_excess), false);
         }
         (10.0 * soft, true)
+    }
+
+    /// The collision check's verdict on every machine of the grid at `(p, d)` (empty when the
+    /// constraints hold no check), over every grid cell of the machine, as the penalty sees it.
+    pub fn collision_at(&self, p: &Params, d: &Discrete) -> Vec<CollisionAtFit> {
+        let Some(col) = &self.constraints.collision else {
+            return Vec::new();
+        };
+        Machine::ALL
+            .into_iter()
+            .filter(|m| self.grid.iter().any(|g| g.machine == *m))
+            .map(|m| {
+                let cells: Result<Vec<(Mechanism, Raster)>, Error> = self
+                    .grid
+                    .iter()
+                    .filter(|g| g.machine == m)
+                    .map(|g| {
+                        Ok((
+                            self.template.mechanism(m, p, d, g.delta)?,
+                            self.template.raster(m, p, g.phi),
+                        ))
+                    })
+                    .collect();
+                match cells {
+                    Ok(cells) => CollisionAtFit {
+                        machine: m,
+                        violation: Some(col.violation(m, &cells)),
+                        detail: col.detail(m, &cells),
+                    },
+                    Err(_) => CollisionAtFit {
+                        machine: m,
+                        violation: None,
+                        detail: None,
+                    },
+                }
+            })
+            .collect()
     }
 
     /// Energies of the block's fitted cells and its penalty.

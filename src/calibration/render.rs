@@ -3,6 +3,7 @@
 //! caller's.
 
 use crate::calibration::heldout::Metrics;
+use crate::calibration::objective::CollisionAtFit;
 use crate::calibration::paper::Machine;
 use crate::calibration::params::{angles3, angles4, InertiaRef, ParamId};
 use crate::calibration::{CalibrationReport, FitReport, ProfileSlice};
@@ -51,6 +52,28 @@ fn profile_note(p: &ProfileSlice) -> String {
     }
 }
 
+/// The collision check's verdicts per machine in a line (`None` without a check).
+fn collision_line(v: &[CollisionAtFit]) -> Option<String> {
+    if v.is_empty() {
+        return None;
+    }
+    let parts: Vec<String> = v
+        .iter()
+        .map(|c| {
+            let verdict = match c.violation {
+                Some(x) if x <= 0.0 => "collision-free (violation 0)".to_string(),
+                Some(x) => format!("VIOLATED ({x:.4})"),
+                None => "not evaluated (a cell cannot be built)".to_string(),
+            };
+            match &c.detail {
+                Some(d) => format!("{} {verdict}, {d}", c.machine.label()),
+                None => format!("{} {verdict}", c.machine.label()),
+            }
+        })
+        .collect();
+    Some(parts.join("; "))
+}
+
 fn fit_section(out: &mut String, f: &FitReport, report: &CalibrationReport) {
     let b = &f.fit.best;
     let d = &b.discrete;
@@ -86,6 +109,12 @@ fn fit_section(out: &mut String, f: &FitReport, report: &CalibrationReport) {
         d.inertia_ref[0].name(),
         d.inertia_ref[1].name()
     );
+    if let Some(line) = collision_line(&f.collision) {
+        let _ = writeln!(
+            out,
+            "- collision check at the fit (every cell of each machine): {line}"
+        );
+    }
     let _ = writeln!(
         out,
         "- search: {} discrete combinations screened, {} Nelder–Mead runs, {} sweep evaluations ({} cell evaluations); wall times in `timing.csv`",
@@ -225,7 +254,13 @@ pub fn markdown(report: &CalibrationReport) -> String {
         report.config.constraints.parallel_min,
         report.config.constraints.grid,
         report.config.constraints.grid,
-        if report.config.constraints.collision.is_some() { "set" } else { "not set (the collision module's verdict is not wired in)" },
+        report
+            .config
+            .constraints
+            .collision
+            .as_ref()
+            .map(|c| c.describe())
+            .unwrap_or_else(|| "none (the run's constraints hold no collision check)".into()),
         report.config.fit.screen_starts,
         report.config.fit.seed,
         report.config.fit.candidates,
@@ -248,6 +283,12 @@ pub fn markdown(report: &CalibrationReport) -> String {
         base.objective_final,
         metrics_line(&base.in_sample)
     );
+    if let Some(line) = collision_line(&base.collision) {
+        let _ = writeln!(
+            out,
+            "Collision check on the bundled guesses (every cell of each machine): {line}.\n"
+        );
+    }
     let _ = writeln!(out, "| claim | paper's table | bundled guesses |");
     let _ = writeln!(out, "|---|---|---|");
     for c in &base.claims {

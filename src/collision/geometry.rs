@@ -227,3 +227,60 @@ impl Rounded {
         self.distance(other) <= 0.0
     }
 }
+
+/// Penetration depth of two convex cores (each a point, a segment or a convex polygon, as in
+/// [`core_distance`]): the shortest translation of one that separates them, by the separating
+/// axis theorem — the smallest overlap of their projections on the edge normals of both (the
+/// edge normals of their Minkowski difference, so the result is exact in the plane). Zero when
+/// they only touch; negative or zero when they are apart (use [`core_distance`] there). Two
+/// points give 0.
+pub fn core_penetration(p: &[V], q: &[V]) -> f64 {
+    let mut best = f64::INFINITY;
+    let mut axis = |n: V| {
+        let l = n.norm();
+        if !(l > 0.0) {
+            return;
+        }
+        let n = n / l;
+        let span = |s: &[V]| {
+            s.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    let x = v.dot(&n);
+                    (lo.min(x), hi.max(x))
+                })
+        };
+        let (p0, p1) = span(p);
+        let (q0, q1) = span(q);
+        best = best.min((p1 - q0).min(q1 - p0));
+    };
+    for s in [p, q] {
+        for i in 0..n_edges(s) {
+            let (a, b) = edge(s, i);
+            axis(V::new(-(b - a).y, (b - a).x));
+        }
+    }
+    if best.is_finite() {
+        best
+    } else {
+        0.0
+    }
+}
+
+impl Rounded {
+    /// Penetration depth with `other` (m): the shortest translation of one shape after which
+    /// the two only touch. Zero when apart or touching; `r₁ + r₂ − core distance` while the
+    /// cores are apart; the cores' [`core_penetration`] plus both radii once they overlap. Both
+    /// are exact for convex cores grown by discs (the grown Minkowski difference's boundary lies
+    /// `r₁ + r₂` beyond the cores'). Continuous, and still growing once the cores overlap, where
+    /// `−`[`Rounded::distance`] stops at `r₁ + r₂`.
+    pub fn penetration(&self, other: &Rounded) -> f64 {
+        let (p, q) = (self.core.points(), other.core.points());
+        let d = core_distance(p, q);
+        let r = self.radius + other.radius;
+        if d > 0.0 {
+            (r - d).max(0.0)
+        } else {
+            core_penetration(p, q).max(0.0) + r
+        }
+    }
+}

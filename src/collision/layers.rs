@@ -145,3 +145,40 @@ pub fn count_assignments(n: usize, k: usize) -> f64 {
     }
     s.iter().sum()
 }
+
+/// The assignment with at most `k` layers that leaves the least weight of conflicting pairs on
+/// one layer: minimises `Σ weights[p]` over the pairs `p` of `conflicts` whose bodies share a
+/// layer (a minimum-weight "uncut" set; zero iff `k` layers separate every conflict). Returns the
+/// assignment and that weight, or `None` when the enumeration would exceed `limit` assignments.
+/// Ties go to the first assignment enumerated (deterministic).
+pub fn least_shared_weight(
+    n_bodies: usize,
+    pairs: &PairIndex,
+    conflicts: u128,
+    weights: &[f64],
+    k: usize,
+    limit: usize,
+) -> Option<(Vec<u32>, f64)> {
+    if k == 0 || count_assignments(n_bodies, k) > limit as f64 {
+        return None;
+    }
+    let edges: Vec<(usize, usize, f64)> = pairs
+        .iter()
+        .enumerate()
+        .filter(|(p, _)| conflicts & (1u128 << p) != 0)
+        .map(|(p, &(a, b))| (a, b, weights.get(p).copied().unwrap_or(0.0)))
+        .collect();
+    let mut best: Option<(Vec<u32>, f64)> = None;
+    let mut layers = vec![0u32; n_bodies];
+    enumerate(0, k as u32, 0, &mut layers, &mut |l, _| {
+        let w: f64 = edges
+            .iter()
+            .filter(|&&(a, b, _)| l[a] == l[b])
+            .map(|e| e.2)
+            .sum();
+        if best.as_ref().is_none_or(|(_, bw)| w < *bw) {
+            best = Some((l.to_vec(), w));
+        }
+    });
+    best
+}

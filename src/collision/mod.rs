@@ -11,6 +11,8 @@
 //! - [`engine`]: parry2d shapes and queries on the same poses (the second, independent one);
 //! - [`sweep`]: the orientation sweep over the trajectory's square and its report;
 //! - [`layers`]: the layer-assignment searches;
+//! - [`verdict`]: a graded verdict over a list of poses (collision-free with some assignment of
+//!   at most `max_layers` levels?), the calibration's collision constraint;
 //! - [`table`] and [`svg`]: the CSV and the drawings.
 //!
 //! Entry point for the harness: [`validate_scenario`].
@@ -22,9 +24,11 @@ pub mod shapes;
 pub mod svg;
 pub mod sweep;
 pub mod table;
+pub mod verdict;
 
 pub use shapes::{Body, Pair};
 pub use sweep::{CollisionReport, PhiInterval};
+pub use verdict::{layered_verdict, LayerVerdict, Overlaps};
 
 use crate::error::Error;
 use crate::scenario::Scenario;
