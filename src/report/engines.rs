@@ -395,33 +395,12 @@ pub fn simulation_section(
     Ok(s)
 }
 
-/// The collision subsection of one scenario: feasible orientation intervals, what limits them,
-/// the layer results, the analytic-vs-parry agreement, the minimum clearance against φ, the
-/// drawings of the limiting poses, the sweep CSV and the checks of
-/// [`agreement::collision::checks`].
-pub fn collision_section(
-    sc: &Scenario,
-    r: &Result<CollisionReport, Error>,
-) -> Result<Section, Error> {
-    const TITLE: &str = "Link collisions over φ";
-    let r = match r {
-        Ok(r) => r,
-        Err(e) => return Ok(failed_section(TITLE, sc, COLLISION_RUN_CHECK, e)),
-    };
-    let slug = slug(&sc.name);
+/// The collision sweep's results as `[what, result]` rows for a reader: feasible and
+/// collision-free intervals, the band around the anchor, what limits it, the limiting pairs,
+/// the layer results and the analytic-vs-parry agreement (the report's table, and the lines
+/// `cargo xtask collisions` prints).
+pub fn collision_rows(r: &CollisionReport) -> Vec<Vec<String>> {
     let spec = &r.spec;
-    let mut s = Section::new(TITLE);
-    s.scenario = Some(sc.name.clone());
-    s.text(format!(
-        "{} positions ({} on a grid over the square, {} along the path) × {} orientations, {} \
-         pairs that share no joint. A pose is feasible when every leg reaches it, it is \
-         non-singular and no two bodies on one layer touch.",
-        r.positions.len(),
-        r.grid_positions,
-        r.positions.len() - r.grid_positions,
-        r.rows.len(),
-        r.pairs.len()
-    ));
     let mut rows = vec![
         vec![
             "feasible over the whole square".to_string(),
@@ -521,7 +500,37 @@ pub fn collision_section(
             sig(a.max_separated_error, 2)
         ),
     ]);
-    s.text(table(&["", "result"], &rows));
+    rows
+}
+
+/// The collision subsection of one scenario: feasible orientation intervals, what limits them,
+/// the layer results, the analytic-vs-parry agreement, the minimum clearance against φ, the
+/// drawings of the limiting poses, the sweep CSV and the checks of
+/// [`agreement::collision::checks`].
+pub fn collision_section(
+    sc: &Scenario,
+    r: &Result<CollisionReport, Error>,
+) -> Result<Section, Error> {
+    const TITLE: &str = "Link collisions over φ";
+    let r = match r {
+        Ok(r) => r,
+        Err(e) => return Ok(failed_section(TITLE, sc, COLLISION_RUN_CHECK, e)),
+    };
+    let slug = slug(&sc.name);
+    let spec = &r.spec;
+    let mut s = Section::new(TITLE);
+    s.scenario = Some(sc.name.clone());
+    s.text(format!(
+        "{} positions ({} on a grid over the square, {} along the path) × {} orientations, {} \
+         pairs that share no joint. A pose is feasible when every leg reaches it, it is \
+         non-singular and no two bodies on one layer touch.",
+        r.positions.len(),
+        r.grid_positions,
+        r.positions.len() - r.grid_positions,
+        r.rows.len(),
+        r.pairs.len()
+    ));
+    s.text(table(&["", "result"], &collision_rows(r)));
     if let Some(band) = r.anchor_band {
         let outside: Vec<String> = sc
             .sweep

@@ -3,7 +3,8 @@
 use crate::common::{self, Outcome};
 use anyhow::{Context, Result};
 use pkm_harness::agreement;
-use pkm_harness::collision::{self, CollisionReport, PhiInterval};
+use pkm_harness::collision::{self, CollisionReport};
+use pkm_harness::report;
 use pkm_harness::tables;
 use std::path::PathBuf;
 
@@ -18,16 +19,7 @@ pub struct Args {
     out: PathBuf,
 }
 
-fn list(v: &[PhiInterval]) -> String {
-    if v.is_empty() {
-        "none".into()
-    } else {
-        v.iter().map(|i| i.degrees()).collect::<Vec<_>>().join(" ")
-    }
-}
-
 fn print_report(r: &CollisionReport) {
-    let a = &r.agreement;
     println!(
         "{}: {} positions × {} orientations, {} pairs",
         r.scenario,
@@ -35,82 +27,9 @@ fn print_report(r: &CollisionReport) {
         r.rows.len(),
         r.pairs.len()
     );
-    println!("  feasible φ:        {}", list(&r.feasible));
-    println!("  collision-free φ:  {}", list(&r.collision_free));
-    match &r.anchor_band {
-        Some(b) => println!(
-            "  band around {:.0}°:  {} (requested {} {})",
-            r.requested.lo.to_degrees(),
-            b.degrees(),
-            r.requested.degrees(),
-            if r.band.is_some() {
-                "covered"
-            } else {
-                "NOT covered"
-            }
-        ),
-        None => println!(
-            "  band around {:.0}°:  none (infeasible there)",
-            r.requested.lo.to_degrees()
-        ),
+    for row in report::engines::collision_rows(r) {
+        println!("  {}: {}", row[0], row[1]);
     }
-    for (name, l) in ["below", "above"].iter().zip(&r.limits) {
-        match l.phi {
-            None => println!("  limit {name}: end of the sweep"),
-            Some(phi) => println!(
-                "  limit {name}: φ = {:.0}°: {} unreachable, {} singular, colliding [{}]",
-                phi.to_degrees(),
-                l.unreachable,
-                l.singular,
-                l.pairs
-                    .iter()
-                    .map(|p| p.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        }
-    }
-    for l in &r.limiting {
-        println!(
-            "  limiting pair {}: {} first at (x = {:.3}, y = {:.3}, φ = {:.0}°)",
-            if l.side > 0 { "+" } else { "−" },
-            l.pair,
-            l.pose.x,
-            l.pose.y,
-            l.pose.z.to_degrees()
-        );
-    }
-    let ly = &r.layers;
-    println!(
-        "  layers for {}: {} ({}){}",
-        ly.requested.degrees(),
-        ly.fewest.layers,
-        ly.fewest.describe(),
-        if ly.kinematically_feasible {
-            ""
-        } else {
-            "; but the range is not reachable/non-singular everywhere"
-        }
-    );
-    for b in &ly.best {
-        match (&b.assignment, &b.band) {
-            (Some(asg), Some(band)) => println!(
-                "  best with ≤{} layers: {} ({})",
-                b.k,
-                band.degrees(),
-                asg.describe()
-            ),
-            (Some(_), None) => println!("  best with ≤{} layers: none", b.k),
-            (None, _) => println!(
-                "  best with ≤{} layers: too many assignments to enumerate",
-                b.k
-            ),
-        }
-    }
-    println!(
-        "  agreement: {} samples, {} agree, {} in the ±{:e} m band, {} failures; {} distances near contact, max |Δd| apart {:.2e} m",
-        a.samples, a.agree, a.in_band, r.spec.agreement_band, a.failures, a.distance_samples, a.max_separated_error
-    );
 }
 
 /// Runs the sweep on each scenario, prints the feasible φ intervals and the checks, and writes
