@@ -11,7 +11,7 @@
 
 use crate::data::{Data, LegState};
 use crate::error::{Error, Singularity};
-use crate::kinematics::{self, Motion};
+use crate::kinematics::{self, Motion, Sym3};
 use crate::mechanism::{Leg, Mechanism};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector2, Vector3};
 
@@ -74,28 +74,37 @@ fn platform_forces(model: &Mechanism, (c, s): (f64, f64), m: &Motion) -> Vector3
 /// Solves `J⁻ᵀ τ = w` for the actuator torques with the weights in `data.inv_weights`
 /// (minimum norm for redundant actuation), then the guide forces. After [`generalized_forces`].
 pub fn solve_torques(model: &Mechanism, data: &mut Data) -> Result<(), Error> {
-    let mut gram = Matrix3::zeros();
+    let mut gram = Sym3::default();
     for ((leg, st), &iw) in model.legs.iter().zip(&data.legs).zip(&data.inv_weights) {
         if leg.actuated {
-            gram += st.j_theta * st.j_theta.transpose() * iw;
+            gram.add_outer_weighted(&st.j_theta, iw);
         }
     }
-    let y = solve_spd3(&gram, &data.wrench).ok_or(Error::Singular {
-        kind: Singularity::Parallel,
-        leg: None,
-        measure: data.parallel_measure,
-        threshold: data.thresholds.parallel,
-        at: None,
-    })?;
-    for (i, leg) in model.legs.iter().enumerate() {
-        let st = &data.legs[i];
+    solve_torques_with(model, data, &gram)
+}
+
+/// [`solve_torques`] with the weighted Gram matrix `Σ_act w_i⁻¹ j_i j_iᵀ` already summed.
+#[inline(always)]
+fn solve_torques_with(model: &Mechanism, data: &mut Data, gram: &Sym3) -> Result<(), Error> {
+    let Some(y) = solve_spd3(gram, &data.wrench) else {
+        return Err(Error::Singular {
+            kind: Singularity::Parallel,
+            leg: None,
+            measure: data.parallel_measure,
+            threshold: data.thresholds.parallel,
+            at: None,
+        });
+    };
+    let outputs = data.tau.iter_mut().zip(data.guide_force.iter_mut());
+    let inputs = model.legs.iter().zip(&data.legs).zip(&data.inv_weights);
+    for (((leg, st), &iw), (tau_out, guide_out)) in inputs.zip(outputs) {
         let tau = if leg.actuated {
-            data.inv_weights[i] * st.j_theta.dot(&y)
+            iw * st.j_theta.dot(&y)
         } else {
             0.0
         };
-        data.tau[i] = tau;
-        data.guide_force[i] = match &leg.guide {
+        *tau_out = tau;
+        *guide_out = match &leg.guide {
             // Virtual displacement of δ with the platform held: the base moves by u δ̇, the leg
             // follows with ∂θ/∂δ = −e_β·u/(l1 s), ∂β/∂δ = e_θ·u/(l2 s).
             Some(gd) => {
@@ -115,10 +124,8 @@ pub fn solve_torques(model: &Mechanism, data: &mut Data) -> Result<(), Error> {
 /// Solves `G y = w` for a symmetric positive-definite 3×3 `G` by its adjugate (Cramer's rule);
 /// `None` when `G` is not positive definite to working precision.
 #[inline]
-fn solve_spd3(g: &Matrix3<f64>, w: &Vector3<f64>) -> Option<Vector3<f64>> {
-    let (a, b, c) = (g[(0, 0)], g[(0, 1)], g[(0, 2)]);
-    let (d, e) = (g[(1, 1)], g[(1, 2)]);
-    let f = g[(2, 2)];
+fn solve_spd3(g: &Sym3, w: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let [a, b, c, d, e, f] = g.0;
     let c00 = d * f - e * e;
     let c01 = c * e - b * f;
     let c02 = b * e - c * d;
@@ -149,19 +156,26 @@ pub fn inverse_dynamics(model: &Mechanism, data: &mut Data, m: &Motion) -> Resul
     let mut ata = Matrix3::zeros();
     let mut leg_min = f64::INFINITY;
     let mut w = Vector3::zeros();
-    for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
+    let mut gram = Sym3::default();
+    let legs = model
+        .legs
+        .iter()
+        .zip(data.legs.iter_mut())
+        .zip(&data.inv_weights);
+    for (i, ((leg, st), &iw)) in legs.enumerate() {
         kinematics::leg_position(i, leg, st, centre, (c, s), &m.pos)?;
         let row_a = kinematics::leg_velocity(i, leg, st, &m.vel, threshold)?;
         leg_min = leg_min.min(st.sin_bt.abs());
         if leg.actuated {
             kinematics::accumulate_ata(&mut ata, &row_a, inv_len);
+            gram.add_outer_weighted(&st.j_theta, iw);
         }
         kinematics::leg_acceleration(leg, st, &m.vel, &m.acc);
         w += leg_forces(leg, st, g);
     }
     kinematics::finish_measures(data, ata, leg_min)?;
     data.wrench = w + platform_forces(model, (c, s), m);
-    solve_torques(model, data)
+    solve_torques_with(model, data, &gram)
 }
 
 /// Sets actuator weights `w_i > 0` for the weighted minimum-norm split (`min τᵀWτ`); one per leg

@@ -151,20 +151,44 @@ pub fn trajectory_energy(
     let mut pe = (0.0, 0.0);
     let (mut min_leg, mut min_par) = (f64::INFINITY, f64::INFINITY);
     for_each_sample(model, traj, data, |s, d| {
-        let p = powers(actuator_powers(model, d));
         let w = if s.index == 0 || s.index == last {
             0.5 * dt
         } else {
             dt
         };
+        // One pass over the legs: eq. (14)'s powers under every accounting (the same sums, in
+        // the same order, as `powers(actuator_powers(..))`: a fixed guide's `f·0` adds ±0, which
+        // leaves a sum unchanged wherever it is added), each leg's positive work and peaks.
+        let (mut net, mut abs, mut pos) = (0.0_f64, 0.0_f64, 0.0_f64);
+        let per_leg = pos_work
+            .iter_mut()
+            .zip(peak.iter_mut())
+            .zip(peak_f.iter_mut());
+        let state = model
+            .legs
+            .iter()
+            .zip(&d.legs)
+            .zip(d.tau.iter().zip(&d.guide_force));
+        for (((leg, st), (&tau, &f)), ((pw, pk), pkf)) in state.zip(per_leg) {
+            let p = tau * st.theta_dot;
+            if leg.actuated {
+                net += p;
+                abs += p.abs();
+                pos += p.max(0.0);
+            }
+            if leg.guide.as_ref().is_some_and(|g| g.actuated) {
+                let pg = f * 0.0;
+                net += pg;
+                abs += pg.abs();
+                pos += pg.max(0.0);
+            }
+            *pw += w * p.max(0.0);
+            *pk = pk.max(tau.abs());
+            *pkf = pkf.max(f.abs());
+        }
+        let p = [net, abs, pos, net.max(0.0)];
         for k in 0..4 {
             e[k] += w * p[k];
-        }
-        for i in 0..n {
-            let pi = (d.tau[i] * d.legs[i].theta_dot).max(0.0);
-            pos_work[i] += w * pi;
-            peak[i] = peak[i].max(d.tau[i].abs());
-            peak_f[i] = peak_f[i].max(d.guide_force[i].abs());
         }
         min_leg = min_leg.min(d.leg_measure);
         min_par = min_par.min(d.parallel_measure);

@@ -67,11 +67,14 @@ pub(crate) fn leg_position(
     // (a_i, b_i) of eq. (2) / (8–10).
     let d = b - base;
     let d2 = d.norm_squared();
-    let dn = d2.sqrt();
-    let inv_dn = 1.0 / dn;
-    // cos of the angle between A→B and the proximal link, from eq. (3).
-    let k = (d2 + l1 * l1 - l2 * l2) * inv_dn / (2.0 * l1);
-    if !(k.abs() <= 1.0) {
+    // Eq. (3) without normalising `d`: with `q = |d|² + l1² − l2²`, the cosine of the angle
+    // between A→B and the proximal link is `k = q / (2 l1 |d|)`, and `|k| ≤ 1` iff
+    // `q² ≤ 4 l1² |d|²`. Then `e_θ = k·û + branch·√(1−k²)·û⊥` is
+    // `(q·d + branch·√(4 l1²|d|² − q²)·d⊥) / (2 l1 |d|²)`: one square root, one division.
+    let q = d2 + l1 * l1 - l2 * l2;
+    let disc = 4.0 * l1 * l1 * d2 - q * q;
+    if !(d2 > 0.0 && disc >= 0.0) {
+        let dn = d2.sqrt();
         return Err(Error::Unreachable {
             leg: i,
             x: pos.x,
@@ -83,19 +86,34 @@ pub(crate) fn leg_position(
             at: None,
         });
     }
-    let u = d * inv_dn;
-    let e_theta = u * k + perp(u) * (leg.branch.sign() * (1.0 - k * k).max(0.0).sqrt());
-    let elbow = base + e_theta * l1;
-    let e_beta = (b - elbow) / l2;
+    let inv = 1.0 / (2.0 * l1 * d2);
+    let h = leg.branch.sign() * disc.sqrt();
+    let e_theta = Vector2::new(q * d.x - h * d.y, q * d.y + h * d.x) * inv;
+    let l1_e_theta = e_theta * l1;
+    let elbow = base + l1_e_theta;
+    let e_beta = (d - l1_e_theta) * (1.0 / l2);
+    // With l2·e_β = d − l1·e_θ: l2 (e_θ × e_β) = e_θ × d = −h/(2 l1) and
+    // l2 (e_θ · e_β) = e_θ · d − l1 = q/(2 l1) − l1, so both follow from the scalars.
+    let inv_2l1l2 = 0.5 / (l1 * l2);
+    let sin_bt = -h * inv_2l1l2;
+    let cos_bt = (d2 - l1 * l1 - l2 * l2) * inv_2l1l2;
     st.base = base;
     st.r = r;
     st.joint_b = b;
     st.elbow = elbow;
     st.e_theta = e_theta;
     st.e_beta = e_beta;
-    st.sin_bt = cross(e_theta, e_beta);
-    st.cos_bt = e_theta.dot(&e_beta);
+    st.sin_bt = sin_bt;
+    st.cos_bt = cos_bt;
     Ok(())
+}
+
+/// `(1/(s·l1), 1/(s·l2))` with one division. The velocity and acceleration kernels compute it
+/// from the same operands, so in the fused loop the compiler computes it once.
+#[inline(always)]
+fn inv_s_lengths(s: f64, l1: f64, l2: f64) -> (f64, f64) {
+    let inv = 1.0 / (s * l1 * l2);
+    (inv * l2, inv * l1)
 }
 
 /// Per-leg velocity kernel of [`velocity`]; returns row `i` of `A` (eq. 11).
@@ -119,9 +137,9 @@ pub(crate) fn leg_velocity(
     }
     let row_a = Vector3::new(st.e_beta.x, st.e_beta.y, cross(st.r, st.e_beta));
     let row_t = Vector3::new(st.e_theta.x, st.e_theta.y, cross(st.r, st.e_theta));
-    let inv_s = 1.0 / s;
-    st.j_theta = row_a * (inv_s / leg.proximal.length);
-    st.j_beta = row_t * (-inv_s / leg.distal.length);
+    let (inv_sl1, inv_sl2) = inv_s_lengths(s, leg.proximal.length, leg.distal.length);
+    st.j_theta = row_a * inv_sl1;
+    st.j_beta = row_t * -inv_sl2;
     st.theta_dot = st.j_theta.dot(vel);
     st.beta_dot = st.j_beta.dot(vel);
     Ok(row_a)
@@ -141,9 +159,29 @@ pub(crate) fn leg_acceleration(
     let a_b = Vector2::new(acc.x, acc.y) + perp(st.r) * acc.z - st.r * (w * w);
     let td2 = st.theta_dot * st.theta_dot;
     let bd2 = st.beta_dot * st.beta_dot;
-    let inv_s = 1.0 / st.sin_bt;
-    st.theta_ddot = (st.e_beta.dot(&a_b) + l1 * td2 * st.cos_bt + l2 * bd2) * (inv_s / l1);
-    st.beta_ddot = -(st.e_theta.dot(&a_b) + l1 * td2 + l2 * bd2 * st.cos_bt) * (inv_s / l2);
+    let (inv_sl1, inv_sl2) = inv_s_lengths(st.sin_bt, l1, l2);
+    st.theta_ddot = (st.e_beta.dot(&a_b) + l1 * td2 * st.cos_bt + l2 * bd2) * inv_sl1;
+    st.beta_ddot = -(st.e_theta.dot(&a_b) + l1 * td2 + l2 * bd2 * st.cos_bt) * inv_sl2;
+}
+
+/// The upper triangle `[g00, g01, g02, g11, g12, g22]` of a symmetric 3×3 matrix, summed from
+/// weighted outer products entry by entry: `(v_a v_b)·w`, the same operations as the full
+/// product `v vᵀ w`, so every entry is the same to the last bit.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Sym3(pub(crate) [f64; 6]);
+
+impl Sym3 {
+    /// Adds `(v vᵀ)·w`.
+    #[inline(always)]
+    pub(crate) fn add_outer_weighted(&mut self, v: &Vector3<f64>, w: f64) {
+        let g = &mut self.0;
+        g[0] += v.x * v.x * w;
+        g[1] += v.x * v.y * w;
+        g[2] += v.x * v.z * w;
+        g[3] += v.y * v.y * w;
+        g[4] += v.y * v.z * w;
+        g[5] += v.z * v.z * w;
+    }
 }
 
 /// Adds an actuated leg's row of `A`, its φ column scaled by `1/L`, to `ÃᵀÃ`.

@@ -321,7 +321,7 @@ pub struct Samples<'a> {
 impl Iterator for Samples<'_> {
     type Item = Sample;
 
-    #[inline]
+    #[inline(always)]
     fn next(&mut self) -> Option<Sample> {
         if self.done {
             return None;
