@@ -134,6 +134,32 @@ pub struct EnergyTotals {
     pub samples: usize,
 }
 
+/// `max(x, 0)`, NaN mapped to 0 as by `f64::max`, as one compare-and-select.
+#[inline(always)]
+fn pos_part(x: f64) -> f64 {
+    if x > 0.0 {
+        x
+    } else {
+        0.0
+    }
+}
+
+/// `*m = m.max(x)` for a non-NaN `*m` (a NaN `x` is ignored, as by `f64::max`).
+#[inline(always)]
+fn raise(m: &mut f64, x: f64) {
+    if x > *m {
+        *m = x;
+    }
+}
+
+/// `*m = m.min(x)` for a non-NaN `*m` (a NaN `x` is ignored, as by `f64::min`).
+#[inline(always)]
+fn lower(m: &mut f64, x: f64) {
+    if x < *m {
+        *m = x;
+    }
+}
+
 /// Integrates eq. (15) along `traj` under every accounting.
 pub fn trajectory_energy(
     model: &Mechanism,
@@ -174,24 +200,24 @@ pub fn trajectory_energy(
             if leg.actuated {
                 net += p;
                 abs += p.abs();
-                pos += p.max(0.0);
+                pos += pos_part(p);
             }
             if leg.guide.as_ref().is_some_and(|g| g.actuated) {
                 let pg = f * 0.0;
                 net += pg;
                 abs += pg.abs();
-                pos += pg.max(0.0);
+                pos += pos_part(pg);
             }
-            *pw += w * p.max(0.0);
-            *pk = pk.max(tau.abs());
-            *pkf = pkf.max(f.abs());
+            *pw += w * pos_part(p);
+            raise(pk, tau.abs());
+            raise(pkf, f.abs());
         }
-        let p = [net, abs, pos, net.max(0.0)];
+        let p = [net, abs, pos, pos_part(net)];
         for k in 0..4 {
             e[k] += w * p[k];
         }
-        min_leg = min_leg.min(d.leg_measure);
-        min_par = min_par.min(d.parallel_measure);
+        lower(&mut min_leg, d.leg_measure);
+        lower(&mut min_par, d.parallel_measure);
         if s.index == 0 || s.index == last {
             let k = dynamics::kinetic_energy(model, d, &s.motion.vel, s.motion.pos.z);
             let u = dynamics::potential_energy(model, d, &s.motion.pos);
