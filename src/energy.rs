@@ -182,37 +182,18 @@ pub fn trajectory_energy(
         } else {
             dt
         };
-        // One pass over the legs: eq. (14)'s powers under every accounting (the same sums, in
-        // the same order, as `powers(actuator_powers(..))`: a fixed guide's `f·0` adds ±0, which
-        // leaves a sum unchanged wherever it is added), each leg's positive work and peaks.
-        let (mut net, mut abs, mut pos) = (0.0_f64, 0.0_f64, 0.0_f64);
+        // Eq. (14)'s powers under every accounting, then each leg's positive work and peaks.
+        let p = powers(actuator_powers(model, d));
         let per_leg = pos_work
             .iter_mut()
             .zip(peak.iter_mut())
             .zip(peak_f.iter_mut());
-        let state = model
-            .legs
-            .iter()
-            .zip(&d.legs)
-            .zip(d.tau.iter().zip(&d.guide_force));
-        for (((leg, st), (&tau, &f)), ((pw, pk), pkf)) in state.zip(per_leg) {
-            let p = tau * st.theta_dot;
-            if leg.actuated {
-                net += p;
-                abs += p.abs();
-                pos += pos_part(p);
-            }
-            if leg.guide.as_ref().is_some_and(|g| g.actuated) {
-                let pg = f * 0.0;
-                net += pg;
-                abs += pg.abs();
-                pos += pos_part(pg);
-            }
-            *pw += w * pos_part(p);
+        let state = d.legs.iter().zip(d.tau.iter().zip(&d.guide_force));
+        for ((st, (&tau, &f)), ((pw, pk), pkf)) in state.zip(per_leg) {
+            *pw += w * pos_part(tau * st.theta_dot);
             raise(pk, tau.abs());
             raise(pkf, f.abs());
         }
-        let p = [net, abs, pos, pos_part(net)];
         for k in 0..4 {
             e[k] += w * p[k];
         }
