@@ -8,6 +8,7 @@
 //! [`CheckKind::Finding`]: super::CheckKind::Finding
 
 use super::Check;
+use crate::calibration::heldout;
 use crate::energy::{Accounting, Energies};
 use crate::error::Error;
 use crate::sweep::CellResult;
@@ -292,42 +293,16 @@ impl PaperComparison {
     }
 }
 
-/// Ranks (1-based, ties averaged).
-fn ranks(v: &[f64]) -> Vec<f64> {
-    let mut idx: Vec<usize> = (0..v.len()).collect();
-    idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
-    let mut r = vec![0.0; v.len()];
-    let mut i = 0;
-    while i < idx.len() {
-        let mut j = i;
-        while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] {
-            j += 1;
-        }
-        let avg = (i + j) as f64 / 2.0 + 1.0;
-        for &k in &idx[i..=j] {
-            r[k] = avg;
-        }
-        i = j + 1;
-    }
-    r
-}
-
 /// Spearman rank correlation of paired samples (Pearson correlation of the ranks, ties
-/// averaged); `None` with fewer than two pairs or when either side has no spread.
+/// averaged; the calibration's [`heldout::ranks`] and [`heldout::pearson`]); `None` with fewer
+/// than two pairs or when either side has no spread.
 pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
     if a.len() != b.len() || a.len() < 2 {
         return None;
     }
-    let (ra, rb) = (ranks(a), ranks(b));
-    let n = ra.len() as f64;
-    let (ma, mb) = (ra.iter().sum::<f64>() / n, rb.iter().sum::<f64>() / n);
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (x, y) in ra.iter().zip(&rb) {
-        sab += (x - ma) * (y - mb);
-        saa += (x - ma) * (x - ma);
-        sbb += (y - mb) * (y - mb);
-    }
-    (saa > 0.0 && sbb > 0.0).then(|| sab / (saa * sbb).sqrt())
+    let (ra, rb) = (heldout::ranks(a), heldout::ranks(b));
+    let spread = |r: &[f64]| r.iter().any(|&x| x != r[0]);
+    (spread(&ra) && spread(&rb)).then(|| heldout::pearson(&ra, &rb))
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
