@@ -596,27 +596,30 @@ fn analyse(
         .iter()
         .filter_map(|c| c.model_all.map(|e| (e[0] / e[1]).abs()))
         .fold(0.0_f64, f64::max);
+    // In-sample metrics of accounting `a` at candidate `c` over the fitted cells (time scale
+    // rescaled); `None` unless every fitted cell has a positive energy.
+    let in_sample_of = |c: &Candidate, a: Accounting| -> Option<Metrics> {
+        let (m, pp): (Vec<f64>, Vec<f64>) = obj
+            .grid
+            .iter()
+            .filter(|g| obj.is_fitted(g.index))
+            .filter_map(|g| {
+                obj.cell(g, &c.params, &c.discrete)
+                    .ok()
+                    .map(|e| (e[a.index()], table.cells[g.index].energy))
+            })
+            .unzip();
+        (m.iter().all(|x| *x > 0.0) && !m.is_empty()).then(|| metrics_rescaled(&m, &pp))
+    };
     for a in Accounting::ALL {
         let searched = fit.per_accounting.iter().find(|c| c.accounting == a);
         let row = match (a, searched) {
             (_, Some(c)) => {
-                let fitted: Vec<(f64, f64)> = obj
-                    .grid
-                    .iter()
-                    .filter(|g| obj.is_fitted(g.index))
-                    .filter_map(|g| {
-                        obj.cell(g, &c.params, &c.discrete)
-                            .ok()
-                            .map(|e| (e[a.index()], table.cells[g.index].energy))
-                    })
-                    .collect();
-                let (m, pp): (Vec<f64>, Vec<f64>) = fitted.into_iter().unzip();
                 AccountingRow {
                     accounting: a,
                     searched: true,
                     objective: Some(c.score.objective),
-                    in_sample: (m.iter().all(|x| *x > 0.0) && !m.is_empty())
-                        .then(|| metrics_rescaled(&m, &pp)),
+                    in_sample: in_sample_of(c, a),
                     note: format!(
                         "its best point: modes3 {:?}, modes4 {:?}, guide on leg {} sign {:+}, inertia about {}/{} (search fidelity, own time scale)",
                         c.discrete.modes3,
@@ -645,23 +648,11 @@ fn analyse(
                     .find(|c| c.accounting == Accounting::NoRegeneration)
                     .unwrap_or(best);
                 let sc = obj.evaluate(&c.params, &c.discrete, a);
-                let fitted: Vec<(f64, f64)> = obj
-                    .grid
-                    .iter()
-                    .filter(|g| obj.is_fitted(g.index))
-                    .filter_map(|g| {
-                        obj.cell(g, &c.params, &c.discrete)
-                            .ok()
-                            .map(|e| (e[a.index()], table.cells[g.index].energy))
-                    })
-                    .collect();
-                let (m, pp): (Vec<f64>, Vec<f64>) = fitted.into_iter().unzip();
                 AccountingRow {
                     accounting: a,
                     searched: false,
                     objective: Some(sc.objective),
-                    in_sample: (m.iter().all(|x| *x > 0.0) && !m.is_empty())
-                        .then(|| metrics_rescaled(&m, &pp)),
+                    in_sample: in_sample_of(c, a),
                     note: format!(
                         "at the best point of `{}`: Σ|p| = 2Σmax(p, 0) − Σp and Σp integrates to ≈ 0, so absolute = 2 × no_regeneration up to the net residue (a factor the time scale absorbs): same objective, not searched separately",
                         c.accounting.name()
