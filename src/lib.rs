@@ -5,16 +5,19 @@
 //! Redundancy on the Energy Efficiency of Planar Parallel Kinematic Machines*.
 //!
 //! The layers are crates, each importing only those before it:
-//! 1. [`pkm_model`] — the analytic model (eq. 1–16), no I/O;
-//! 2. [`pkm_scenario`] — scenario files (TOML) and tables (CSV);
-//! 3. [`pkm_engines`] — the Rapier simulation and the parry collision queries;
-//! 4. [`pkm_agreement`] — plain results turned into checks, and the calibration;
-//! 5. [`pkm_report`] — renders sections, figures and CSVs;
+//! 1. [`model`] (`pkm-model`) — the analytic model (eq. 1–16), no I/O;
+//! 2. [`scenario`] (`pkm-scenario`) — scenario files (TOML) and tables (CSV);
+//! 3. [`engines`] (`pkm-engines`) — the Rapier simulation and the parry collision queries;
+//! 4. [`agreement`] (`pkm-agreement`) — plain results turned into checks, and the calibration;
+//! 5. [`report`] (`pkm-report`) — renders sections, figures and CSVs;
 //! 6. this crate — [`validate()`], the pipeline that runs every stage and writes the report;
 //! 7. `xtask` — the command line.
 //!
+//! A user needs the [`prelude`]; everything else is reached through the layer modules.
+//!
 //! **Architecture invariant:** this crate composes the layers; it computes nothing itself that a
-//! layer below could own, and writes only through [`tables::write_atomic`].
+//! layer below could own, and writes only through
+//! [`scenario::tables::write_atomic`].
 
 pub mod validate;
 
@@ -50,14 +53,37 @@ pub mod prelude {
     pub use pkm_scenario::Scenario;
 }
 
-pub use pkm_agreement as agreement;
-pub use pkm_agreement::calibration;
-pub use pkm_engines::{collision, simulation};
-pub use pkm_model::{data, dynamics, energy, error, kinematics, lagrange, mechanism};
-pub use pkm_model::{optimum, sweep, trajectory};
-pub use pkm_report as report;
-pub use pkm_scenario as scenario;
-pub use pkm_scenario::tables;
+/// Layer 1, the analytic model (eq. 1–16): mechanisms, kinematics, inverse dynamics, energy,
+/// the Table-2 sweep and the optimum search; no I/O.
+pub use pkm_model as model;
 
-pub use pkm_model::{Data, Error, Mechanism, Motion, Result};
+/// Layer 2, the inputs and outputs: scenario files (TOML), tables (CSV), atomic file output.
+pub use pkm_scenario as scenario;
+
+/// Layer 3, the engine adapters: the closed-chain Rapier simulation and the parry collision
+/// queries.
+pub use pkm_engines as engines;
+
+/// Layer 4, the checks: every stage's plain results scored against tolerances and the paper,
+/// and the calibration of the paper's machines.
+pub use pkm_agreement as agreement;
+
+/// Layer 5, the report: sections, tables, figures and CSVs rendered from computed results.
+pub use pkm_report as report;
+
 pub use validate::{validate, validate_suite, Suite, ValidateOptions, Validation};
+
+// Short paths to the layers' modules, kept for the command line, the Python bindings and the
+// tests that use them; the documented paths are the layer modules above and the prelude.
+#[doc(hidden)]
+pub use pkm_agreement::calibration;
+#[doc(hidden)]
+pub use pkm_engines::{collision, simulation};
+#[doc(hidden)]
+pub use pkm_model::{data, dynamics, energy, error, kinematics, lagrange, mechanism};
+#[doc(hidden)]
+pub use pkm_model::{optimum, sweep, trajectory};
+#[doc(hidden)]
+pub use pkm_model::{Data, Error, Mechanism, Motion, Result};
+#[doc(hidden)]
+pub use pkm_scenario::tables;

@@ -5,12 +5,12 @@ mod common;
 use approx::assert_relative_eq;
 use common::{check_samples, paper_machines, random_motion, right_angle_3rrr, with_gravity, Rng};
 use nalgebra::{Vector2, Vector3};
-use pkm_harness::data::Data;
-use pkm_harness::energy::{self, Accounting};
-use pkm_harness::error::{Error, Singularity};
-use pkm_harness::kinematics::{self, Motion};
-use pkm_harness::trajectory::{Profile, Trajectory};
-use pkm_harness::{dynamics, lagrange};
+use pkm_harness::model::data::Data;
+use pkm_harness::model::energy::{self, Accounting};
+use pkm_harness::model::error::{Error, Singularity};
+use pkm_harness::model::kinematics::{self, Motion};
+use pkm_harness::model::trajectory::{Profile, Trajectory};
+use pkm_harness::model::{dynamics, lagrange};
 
 fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
     let scale = a.iter().chain(b).fold(0.0_f64, |m, v| m.max(v.abs()));
@@ -480,7 +480,7 @@ fn singular_configuration_is_an_error_not_a_nan() {
         let elbow = e * 0.5;
         let t = Vector2::new(-e.y, e.x);
         leg.base = elbow + (e * 0.3 + t * (0.4f64.powi(2) - 0.09).sqrt());
-        leg.branch = pkm_harness::mechanism::Branch::Positive;
+        leg.branch = pkm_harness::model::mechanism::Branch::Positive;
     }
     let r2 =
         dynamics::inverse_dynamics(&m2, &mut Data::new(&m2), &Motion::at_rest(Vector3::zeros()));
@@ -495,7 +495,7 @@ fn singular_configuration_is_an_error_not_a_nan() {
 
 #[test]
 fn raster_path_matches_the_paper() {
-    use pkm_harness::trajectory::Raster;
+    use pkm_harness::model::trajectory::Raster;
     let r = Raster {
         centre: Vector2::new(0.01, -0.02),
         side: 0.2,

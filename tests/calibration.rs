@@ -7,7 +7,9 @@ use pkm_harness::calibration::objective::{best_log_offset, Constraints, Objectiv
 use pkm_harness::calibration::paper::{Machine, PaperCell, PaperTable};
 use pkm_harness::calibration::params::{InertiaRef, ParamId, Template};
 use pkm_harness::calibration::{self, heldout, CalibrationConfig};
-use pkm_harness::energy::Accounting;
+use pkm_harness::model::energy::Accounting;
+use pkm_harness::model::mechanism::Mechanism;
+use pkm_harness::model::trajectory::Raster;
 use pkm_harness::report::calibration as render;
 use pkm_harness::scenario::Scenario;
 use std::path::Path;
@@ -267,47 +269,79 @@ fn pipeline_renders_and_fitted_scenarios_reproduce_the_report() {
         let row = f.cells.iter().find(|c| c.cell.machine == machine).unwrap();
         let model = sc.mechanism_at(row.cell.delta).unwrap();
         let traj = sc.trajectory.with_phi(row.cell.phi()).build().unwrap();
-        let mut data = pkm_harness::Data::new(&model);
-        let e = pkm_harness::energy::trajectory_energy(&model, &traj, &mut data).unwrap();
+        let mut data = pkm_harness::model::Data::new(&model);
+        let e = pkm_harness::model::energy::trajectory_energy(&model, &traj, &mut data).unwrap();
         let want = row.model.unwrap();
         let got = e.energy[sc.accounting.index()];
         assert!((got / want - 1.0).abs() < 1e-6, "{name}: {got} vs {want}");
     }
 }
 
+/// What a recording collision check saw: per call, the machine, the φ of every cell (°) and the
+/// violation it returned.
+type Seen = std::sync::Arc<std::sync::Mutex<Vec<(Machine, Vec<f64>, f64)>>>;
+
+/// The collision constraint as the command line wires it, with at most `max_layers` levels, each
+/// call recorded in `seen`.
+fn recording_check(
+    max_layers: usize,
+    seen: Seen,
+) -> impl Fn(Machine, &[(Mechanism, Raster)]) -> f64 + Send + Sync {
+    use pkm_harness::calibration::objective::grid_poses;
+    use pkm_harness::engines::collision::Overlaps;
+    let s = |n: &str| Scenario::from_file(format!("scenarios/{n}.toml")).unwrap();
+    let specs = [
+        (Machine::ThreeRrr, s("3rrr").collision),
+        (Machine::FourRrr, s("4rrr").collision),
+        (Machine::Prrr2Rrr, s("prrr_2rrr").collision),
+    ];
+    move |m: Machine, cells: &[(Mechanism, Raster)]| -> f64 {
+        let spec = &specs.iter().find(|x| x.0 == m).unwrap().1;
+        let mut o = Overlaps::new(cells[0].0.n_legs()).unwrap();
+        for (model, raster) in cells {
+            o.add(model, spec, &grid_poses(raster, 5)).unwrap();
+        }
+        let v = o.verdict(max_layers).violation / spec.distal_width;
+        let phis = cells.iter().map(|(_, r)| r.phi.to_degrees()).collect();
+        seen.lock().unwrap().push((m, phis, v));
+        v
+    }
+}
+
+/// The check was asked once per machine, with every Table-2 cell of that machine (δ included),
+/// and found each collision-free.
+fn assert_one_clear_call_per_machine(seen: &Seen, table: &PaperTable) {
+    let calls = seen.lock().unwrap();
+    let mut machines: Vec<Machine> = calls.iter().map(|c| c.0).collect();
+    machines.sort();
+    assert_eq!(
+        machines,
+        vec![Machine::ThreeRrr, Machine::FourRrr, Machine::Prrr2Rrr],
+        "one call per machine"
+    );
+    for (m, phis, v) in calls.iter() {
+        let want: Vec<f64> = table
+            .cells
+            .iter()
+            .filter(|c| c.machine == *m)
+            .map(|c| c.phi_deg)
+            .collect();
+        assert_eq!(phis.len(), want.len(), "{m:?}: every cell, δ included");
+        assert!(phis.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-9));
+        assert_eq!(*v, 0.0);
+    }
+}
+
 /// The collision constraint as the command line wires it: the collision module's layered
 /// verdict over the singularity check's pose grid. The check is asked once per machine with
 /// every cell of that machine (one build serves every φ and δ); with the bundled geometry it
-/// passes at the bundled three levels (the 3RRR family needs exactly three over 0°–90°, the
-/// 4RRR two) and adds 10 × its graded violation to the penalty when only one level is allowed.
+/// passes at the bundled three levels and adds 10 × its graded violation to the penalty when
+/// only one level is allowed.
 #[test]
 fn collision_check_judges_each_machine_once_over_all_its_cells() {
-    use pkm_harness::calibration::objective::{grid_poses, Block, CollisionCheck};
-    use pkm_harness::collision::Overlaps;
-    use pkm_harness::mechanism::Mechanism;
-    use pkm_harness::trajectory::Raster;
-    use std::sync::{Arc, Mutex};
+    use pkm_harness::calibration::objective::{Block, CollisionCheck};
+    use std::sync::Arc;
 
-    type Seen = Arc<Mutex<Vec<(Machine, Vec<f64>, f64)>>>;
-    let check = |max_layers: usize, seen: Seen| {
-        let s = |n: &str| Scenario::from_file(format!("scenarios/{n}.toml")).unwrap();
-        let specs = [
-            (Machine::ThreeRrr, s("3rrr").collision),
-            (Machine::FourRrr, s("4rrr").collision),
-            (Machine::Prrr2Rrr, s("prrr_2rrr").collision),
-        ];
-        move |m: Machine, cells: &[(Mechanism, Raster)]| -> f64 {
-            let spec = &specs.iter().find(|x| x.0 == m).unwrap().1;
-            let mut o = Overlaps::new(cells[0].0.n_legs()).unwrap();
-            for (model, raster) in cells {
-                o.add(model, spec, &grid_poses(raster, 5)).unwrap();
-            }
-            let v = o.verdict(max_layers).violation / spec.distal_width;
-            let phis = cells.iter().map(|(_, r)| r.phi.to_degrees()).collect();
-            seen.lock().unwrap().push((m, phis, v));
-            v
-        }
-    };
     let t = coarse_template();
     let table = paper();
     let mask = heldout::all_mask(&table);
@@ -335,39 +369,22 @@ fn collision_check_judges_each_machine_once_over_all_its_cells() {
     };
     let none = penalty(&objective(None));
     let seen: Seen = Arc::default();
-    let three = objective(Some(Arc::new(check(3, seen.clone()))));
+    let three = objective(Some(Arc::new(recording_check(3, seen.clone()))));
     assert_eq!(
         penalty(&three),
         none,
         "three levels clear the bundled machines"
     );
-    {
-        let calls = seen.lock().unwrap();
-        let mut machines: Vec<Machine> = calls.iter().map(|c| c.0).collect();
-        machines.sort();
-        assert_eq!(
-            machines,
-            vec![Machine::ThreeRrr, Machine::FourRrr, Machine::Prrr2Rrr],
-            "one call per machine"
-        );
-        for (m, phis, v) in calls.iter() {
-            let want: Vec<f64> = table
-                .cells
-                .iter()
-                .filter(|c| c.machine == *m)
-                .map(|c| c.phi_deg)
-                .collect();
-            assert_eq!(phis.len(), want.len(), "{m:?}: every cell, δ included");
-            assert!(phis.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-9));
-            assert_eq!(*v, 0.0);
-        }
-    }
+    assert_one_clear_call_per_machine(&seen, &table);
     let at_fit = three.collision_at(&p, &d);
     assert_eq!(at_fit.len(), 3);
     assert!(at_fit.iter().all(|c| c.violation == Some(0.0)));
     // One level: the crossing distal links of every machine count, graded.
     let seen1: Seen = Arc::default();
-    let one = penalty(&objective(Some(Arc::new(check(1, seen1.clone())))));
+    let one = penalty(&objective(Some(Arc::new(recording_check(
+        1,
+        seen1.clone(),
+    )))));
     let calls = seen1.lock().unwrap();
     let sum = |b: Block| -> f64 { calls.iter().filter(|c| b.contains(c.0)).map(|c| c.2).sum() };
     assert!(calls.iter().all(|c| c.2 > 0.0));

@@ -3,13 +3,13 @@
 //! and bad input. Plus the paper comparison and the optimum search on hand-checkable cases.
 
 use pkm_harness::agreement::paper::{self, EnergyTable, TableCell};
-use pkm_harness::agreement::{reference, CheckKind};
-use pkm_harness::energy::{Accounting, EnergyTotals};
-use pkm_harness::optimum::{self, SearchSpace, Settings};
+use pkm_harness::agreement::{reference, Check, CheckKind};
+use pkm_harness::model::energy::{Accounting, EnergyTotals};
+use pkm_harness::model::optimum::{self, SearchSpace, Settings};
+use pkm_harness::model::sweep::{Cell, CellResult};
 use pkm_harness::report::{self, Silent};
 use pkm_harness::scenario::{output, Scenario};
-use pkm_harness::sweep::{Cell, CellResult};
-use pkm_harness::{validate, ValidateOptions};
+use pkm_harness::{validate, ValidateOptions, Validation};
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
@@ -63,6 +63,36 @@ fn small_suite_passes_and_writes_every_file() {
     let dir = tempfile::tempdir().unwrap();
     let v = validate(&opts(&["small", "small_4rrr"], dir.path()), &Silent).unwrap();
     let checks = v.report.checks();
+    assert_agreement_passes(&checks);
+    assert!(v.passed());
+    assert_findings(&checks);
+
+    let files = tree(dir.path());
+    let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+    assert_scenario_files(&names);
+    assert_listed_and_linked(dir.path(), &v, &names);
+    // Never a NaN; SVGs carry readable text.
+    for (n, b) in &files {
+        let t = String::from_utf8_lossy(b);
+        assert!(
+            !t.contains("NaN") && !t.contains("inf,"),
+            "{n} has a NaN or inf"
+        );
+    }
+    let svg = String::from_utf8_lossy(
+        &files
+            .iter()
+            .find(|(n, _)| n == "small/energy_vs_y.svg")
+            .unwrap()
+            .1,
+    )
+    .to_string();
+    assert!(svg.contains("<text") && svg.contains("energy per raster line against y"));
+}
+
+/// Every agreement check of the small suite passes, and the torque, simulation and collision
+/// checks are there per scenario.
+fn assert_agreement_passes(checks: &[&Check]) {
     let agreement: Vec<_> = checks
         .iter()
         .filter(|c| c.kind == CheckKind::Agreement)
@@ -82,17 +112,37 @@ fn small_suite_passes_and_writes_every_file() {
             c.detail
         );
     }
-    assert!(v.passed());
     // The torque check is there, per scenario.
     for s in ["small", "small_4rrr"] {
         assert!(checks
             .iter()
             .any(|c| c.scenario == s && c.name == reference::TORQUE_CHECK));
     }
-    // The paper's energy claims are evaluated (3RRR and 4RRR at 0°, 30°, 60°; no
-    // (P)RRR+2RRR: the claim about it is not evaluated, the other three are), and its
-    // orientation claim (4RRR against 3RRR; no (P)RRR+2RRR) from the collision sweeps; all are
-    // findings.
+    // The simulation and collision checks are there, per scenario.
+    for (s, name) in [
+        ("small", "actuator 1 torque rel. max error"),
+        ("small", "open-loop platform drift"),
+        (
+            "small",
+            "collision verdicts analytic vs parry: disagreements outside band",
+        ),
+        (
+            "small_4rrr",
+            "platform wrench Mz rel. max error (all motors)",
+        ),
+        ("small_4rrr", "actuator 4 torque rel. max error"),
+    ] {
+        assert!(
+            agreement.iter().any(|c| c.scenario == s && c.name == name),
+            "{s}: no check `{name}`"
+        );
+    }
+}
+
+/// The paper's energy claims are evaluated (3RRR and 4RRR at 0°, 30°, 60°; no (P)RRR+2RRR: the
+/// claim about it is not evaluated, the other three are), and its orientation claim (4RRR
+/// against 3RRR) from the collision sweeps; all are findings.
+fn assert_findings(checks: &[&Check]) {
     let findings: Vec<_> = checks
         .iter()
         .filter(|c| c.kind == CheckKind::Finding)
@@ -102,9 +152,10 @@ fn small_suite_passes_and_writes_every_file() {
         .iter()
         .any(|c| c.name.starts_with("4RRR reaches larger φ than the 3RRR")));
     assert!(findings.iter().all(|c| c.scenario == "paper"));
+}
 
-    let files = tree(dir.path());
-    let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+/// Each scenario's tables and figures, and the paper and optimum files, are written.
+fn assert_scenario_files(names: &[&str]) {
     for s in ["small", "small_4rrr"] {
         for f in [
             "sweep.csv",
@@ -128,25 +179,6 @@ fn small_suite_passes_and_writes_every_file() {
         let p = format!("small_4rrr/torques_split_fed{fed}.svg");
         assert!(names.contains(&p.as_str()), "missing {p}");
     }
-    // The simulation and collision checks are there, per scenario.
-    for (s, name) in [
-        ("small", "actuator 1 torque rel. max error"),
-        ("small", "open-loop platform drift"),
-        (
-            "small",
-            "collision verdicts analytic vs parry: disagreements outside band",
-        ),
-        (
-            "small_4rrr",
-            "platform wrench Mz rel. max error (all motors)",
-        ),
-        ("small_4rrr", "actuator 4 torque rel. max error"),
-    ] {
-        assert!(
-            agreement.iter().any(|c| c.scenario == s && c.name == name),
-            "{s}: no check `{name}`"
-        );
-    }
     for p in [
         "README.md",
         "paper/table2_comparison.csv",
@@ -157,15 +189,17 @@ fn small_suite_passes_and_writes_every_file() {
     ] {
         assert!(names.contains(&p), "missing {p} in {names:?}");
     }
-    // No staging or temporary file is left, every file listed in the report is written, and
-    // the README links each of them.
+}
+
+/// No staging or temporary file is left, every file listed in the report is written, the
+/// folder's manifest lists every other file, and the README links each of the report's files.
+fn assert_listed_and_linked(dir: &Path, v: &Validation, names: &[&str]) {
     assert!(names
         .iter()
         .all(|n| !n.contains(".staging") && !n.contains(".tmp-")));
     // The report's files, its README and the folder's manifest, which lists the other two.
     assert_eq!(names.len(), v.report.files().len() + 2);
-    let manifest =
-        String::from_utf8(std::fs::read(dir.path().join(output::MANIFEST)).unwrap()).unwrap();
+    let manifest = String::from_utf8(std::fs::read(dir.join(output::MANIFEST)).unwrap()).unwrap();
     let mut listed: Vec<&str> = names
         .iter()
         .copied()
@@ -173,7 +207,7 @@ fn small_suite_passes_and_writes_every_file() {
         .collect();
     listed.sort_unstable();
     assert_eq!(manifest.lines().collect::<Vec<_>>(), listed);
-    let readme = String::from_utf8(std::fs::read(dir.path().join("README.md")).unwrap()).unwrap();
+    let readme = String::from_utf8(std::fs::read(dir.join("README.md")).unwrap()).unwrap();
     for f in v.report.files() {
         assert!(
             readme.contains(&format!("({})", f.path)),
@@ -184,23 +218,6 @@ fn small_suite_passes_and_writes_every_file() {
     assert!(readme.contains("| scenario | check | kind | value | tolerance | verdict |"));
     assert!(readme.contains("**Verdict: PASS.**"));
     assert!(readme.contains("## Assumptions"));
-    // Never a NaN; SVGs carry readable text.
-    for (n, b) in &files {
-        let t = String::from_utf8_lossy(b);
-        assert!(
-            !t.contains("NaN") && !t.contains("inf,"),
-            "{n} has a NaN or inf"
-        );
-    }
-    let svg = String::from_utf8_lossy(
-        &files
-            .iter()
-            .find(|(n, _)| n == "small/energy_vs_y.svg")
-            .unwrap()
-            .1,
-    )
-    .to_string();
-    assert!(svg.contains("<text") && svg.contains("energy per raster line against y"));
 }
 
 #[test]

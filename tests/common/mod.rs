@@ -107,14 +107,14 @@ pub fn right_angle_3rrr(m_prox: f64, m_dist: f64, m_plat: f64) -> Mechanism {
         ((0.3, 0.4), (-0.1, 0.0)),
     ]
     .iter()
-    .map(|&((ax, ay), (bx, by))| Leg {
-        base: Vector2::new(ax, ay),
-        attach: Vector2::new(bx, by),
-        proximal: link(m_prox.max(tiny), tiny.max(m_prox * 0.01)),
-        distal: link(m_dist.max(tiny), tiny.max(m_dist * 0.01)),
-        branch: Branch::Negative,
-        actuated: true,
-        guide: None,
+    .map(|&((ax, ay), (bx, by))| {
+        Leg::new(
+            Vector2::new(ax, ay),
+            Vector2::new(bx, by),
+            link(m_prox.max(tiny), tiny.max(m_prox * 0.01)),
+            link(m_dist.max(tiny), tiny.max(m_dist * 0.01)),
+        )
+        .branch(Branch::Negative)
     })
     .collect();
     Mechanism::new(

@@ -105,16 +105,27 @@ fn cell_name(c: &Cell) -> String {
 }
 
 /// Self-checks of the analytic model on one scenario, given its sweep outcomes (one per cell,
-/// as from [`pkm_model::sweep::run`]).
+/// as from [`pkm_model::sweep::run`]): every cell feasible, the work–energy balance over every
+/// feasible cell, and the per-sample cross-checks at the first feasible cell.
 pub fn checks(scenario: &Scenario, cells: &[(Cell, Result<CellResult, Error>)]) -> Vec<Check> {
     let name = scenario.name.as_str();
-    let mut out = Vec::new();
+    let mut out = vec![
+        feasibility_check(name, cells),
+        work_energy_check(name, cells),
+    ];
+    out.extend(per_sample_checks(scenario, cells));
+    out
+}
+
+/// Every cell reachable and non-singular along the whole path (the count of failed cells, the
+/// first named).
+fn feasibility_check(name: &str, cells: &[(Cell, Result<CellResult, Error>)]) -> Check {
     let total = cells.len();
     let failed: Vec<String> = cells
         .iter()
         .filter_map(|(c, r)| r.as_ref().err().map(|e| format!("{}: {e}", cell_name(c))))
         .collect();
-    out.push(Check::at_most(
+    Check::at_most(
         name,
         "sweep cells unreachable or singular",
         failed.len() as f64,
@@ -125,9 +136,11 @@ pub fn checks(scenario: &Scenario, cells: &[(Cell, Result<CellResult, Error>)]) 
         } else {
             format!("{} of {total} failed; first: {}", failed.len(), failed[0])
         },
-    ));
+    )
+}
 
-    // Work–energy over every feasible cell.
+/// Work–energy over every feasible cell: the worst `|E_net − ΔKE − ΔPE| / E_abs`.
+fn work_energy_check(name: &str, cells: &[(Cell, Result<CellResult, Error>)]) -> Check {
     let mut worst = (0.0_f64, String::new());
     for (c, r) in cells {
         if let Ok(r) = r {
@@ -141,62 +154,61 @@ pub fn checks(scenario: &Scenario, cells: &[(Cell, Result<CellResult, Error>)]) 
             }
         }
     }
-    out.push(Check::at_most(
+    Check::at_most(
         name,
         "work-energy |E_net - dKE - dPE| / E_abs",
         worst.0,
         WORK_ENERGY_TOL,
         "",
         format!("worst cell {}; trapezoid rule over the whole path", worst.1),
-    ));
+    )
+}
 
-    // Per-sample checks at the first feasible cell of the sweep.
-    match cells.iter().find(|(_, r)| r.is_ok()) {
-        None => out.push(Check::claim(
+/// Per-sample checks at the first feasible cell of the sweep: the two torque formulations, the
+/// IK → FK round trip and the Jacobian against finite differences (one failed claim when no
+/// cell is feasible or the samples cannot be taken).
+fn per_sample_checks(
+    scenario: &Scenario,
+    cells: &[(Cell, Result<CellResult, Error>)],
+) -> Vec<Check> {
+    let name = scenario.name.as_str();
+    let failed = |why: String| vec![Check::claim(name, "per-sample self-checks", false, why)];
+    let Some((c, _)) = cells.iter().find(|(_, r)| r.is_ok()) else {
+        return failed("no feasible cell".into());
+    };
+    let s = match sample_checks(scenario, c) {
+        Ok(s) => s,
+        Err(e) => return failed(e.to_string()),
+    };
+    vec![
+        Check::at_most(
             name,
-            "per-sample self-checks",
-            false,
-            "no feasible cell",
-        )),
-        Some((c, _)) => match sample_checks(scenario, c) {
-            Err(e) => out.push(Check::claim(
-                name,
-                "per-sample self-checks",
-                false,
-                e.to_string(),
-            )),
-            Ok(s) => {
-                out.push(Check::at_most(
-                    name,
-                    "virtual work vs Lagrange multipliers (rel.)",
-                    s.torque,
-                    TORQUE_FORMULATIONS_TOL,
-                    "",
-                    format!(
-                        "{} samples at {}, worst at {}",
-                        SAMPLES,
-                        cell_name(c),
-                        s.torque_at
-                    ),
-                ));
-                out.push(Check::at_most(
-                    name,
-                    "IK -> FK round trip (max pose error)",
-                    s.round_trip,
-                    ROUND_TRIP_TOL,
-                    "m|rad",
-                    format!("{} samples at {}", SAMPLES, cell_name(c)),
-                ));
-                out.push(Check::at_most(
-                    name,
-                    "Jacobian vs central differences of IK",
-                    s.jacobian,
-                    JACOBIAN_TOL,
-                    "",
-                    format!("{} samples at {}, step 1e-6", SAMPLES, cell_name(c)),
-                ));
-            }
-        },
-    }
-    out
+            "virtual work vs Lagrange multipliers (rel.)",
+            s.torque,
+            TORQUE_FORMULATIONS_TOL,
+            "",
+            format!(
+                "{} samples at {}, worst at {}",
+                SAMPLES,
+                cell_name(c),
+                s.torque_at
+            ),
+        ),
+        Check::at_most(
+            name,
+            "IK -> FK round trip (max pose error)",
+            s.round_trip,
+            ROUND_TRIP_TOL,
+            "m|rad",
+            format!("{} samples at {}", SAMPLES, cell_name(c)),
+        ),
+        Check::at_most(
+            name,
+            "Jacobian vs central differences of IK",
+            s.jacobian,
+            JACOBIAN_TOL,
+            "",
+            format!("{} samples at {}, step 1e-6", SAMPLES, cell_name(c)),
+        ),
+    ]
 }

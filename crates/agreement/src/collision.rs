@@ -20,6 +20,12 @@ fn deg(v: Option<f64>) -> String {
 ///   reachable and non-singular, and the fewest layers that make it collision-free are at most
 ///   the spec's `max_layers` (the height levels the machine may be built with).
 pub fn checks(r: &CollisionReport) -> Vec<Check> {
+    vec![agreement_check(r), distance_check(r), layers_check(r)]
+}
+
+/// Verdicts of the two determinations: disagreements outside the band (NaN, a failure, when no
+/// sample was compared), the first one described.
+fn agreement_check(r: &CollisionReport) -> Check {
     let a = &r.agreement;
     let first = a
         .listed
@@ -40,6 +46,23 @@ pub fn checks(r: &CollisionReport) -> Vec<Check> {
             )
         })
         .unwrap_or_default();
+    Check::at_most(
+        &r.scenario,
+        "collision verdicts analytic vs parry: disagreements outside band",
+        if a.samples == 0 { f64::NAN } else { a.failures as f64 },
+        0.0,
+        "samples",
+        format!(
+            "{} (pose, pair) samples: {} agree, {} differ within ±{:e} m of contact, {} outside{first}",
+            a.samples, a.agree, a.in_band, r.spec.agreement_band, a.failures
+        ),
+    )
+}
+
+/// Distances of the two determinations near contact where both call the pair apart: the largest
+/// difference (m), where it occurred.
+fn distance_check(r: &CollisionReport) -> Check {
+    let a = &r.agreement;
     let worst = a
         .worst_separated
         .map(|d| {
@@ -53,54 +76,50 @@ pub fn checks(r: &CollisionReport) -> Vec<Check> {
             )
         })
         .unwrap_or_default();
+    Check::at_most(
+        &r.scenario,
+        "collision distance |analytic − parry| where apart",
+        if a.samples == 0 {
+            f64::NAN
+        } else {
+            a.max_separated_error
+        },
+        r.spec.distance_tolerance,
+        "m",
+        format!(
+            "largest over the {} samples within {} m of contact that both call apart{worst}",
+            a.distance_samples, r.spec.distance_window
+        ),
+    )
+}
+
+/// The requested range is reachable, non-singular and collision-free with at most `max_layers`
+/// layers.
+fn layers_check(r: &CollisionReport) -> Check {
     let ly = &r.layers;
-    vec![
-        Check::at_most(
-            &r.scenario,
-            "collision verdicts analytic vs parry: disagreements outside band",
-            if a.samples == 0 { f64::NAN } else { a.failures as f64 },
-            0.0,
-            "samples",
-            format!(
-                "{} (pose, pair) samples: {} agree, {} differ within ±{:e} m of contact, {} outside{first}",
-                a.samples, a.agree, a.in_band, r.spec.agreement_band, a.failures
-            ),
+    Check::claim(
+        &r.scenario,
+        format!("φ {} feasible with layers", ly.requested.degrees()),
+        ly.kinematically_feasible && ly.fewest.layers <= r.spec.max_layers,
+        format!(
+            "{} layer(s) make it collision-free ({}); {} overlapping pair(s) there{}{}; single-layer band around {:.0}°: {}",
+            ly.fewest.layers,
+            ly.fewest.describe(),
+            ly.conflicts.len(),
+            if ly.kinematically_feasible {
+                String::new()
+            } else {
+                " — but some pose there is unreachable or below the conditioning threshold".into()
+            },
+            if ly.fewest.layers <= r.spec.max_layers {
+                String::new()
+            } else {
+                format!(" — more than the {} layers allowed (`max_layers`)", r.spec.max_layers)
+            },
+            r.requested.lo.to_degrees(),
+            r.anchor_band.map(|b| b.degrees()).unwrap_or_else(|| "none".into())
         ),
-        Check::at_most(
-            &r.scenario,
-            "collision distance |analytic − parry| where apart",
-            if a.samples == 0 { f64::NAN } else { a.max_separated_error },
-            r.spec.distance_tolerance,
-            "m",
-            format!(
-                "largest over the {} samples within {} m of contact that both call apart{worst}",
-                a.distance_samples, r.spec.distance_window
-            ),
-        ),
-        Check::claim(
-            &r.scenario,
-            format!("φ {} feasible with layers", ly.requested.degrees()),
-            ly.kinematically_feasible && ly.fewest.layers <= r.spec.max_layers,
-            format!(
-                "{} layer(s) make it collision-free ({}); {} overlapping pair(s) there{}{}; single-layer band around {:.0}°: {}",
-                ly.fewest.layers,
-                ly.fewest.describe(),
-                ly.conflicts.len(),
-                if ly.kinematically_feasible {
-                    String::new()
-                } else {
-                    " — but some pose there is unreachable or below the conditioning threshold".into()
-                },
-                if ly.fewest.layers <= r.spec.max_layers {
-                    String::new()
-                } else {
-                    format!(" — more than the {} layers allowed (`max_layers`)", r.spec.max_layers)
-                },
-                r.requested.lo.to_degrees(),
-                r.anchor_band.map(|b| b.degrees()).unwrap_or_else(|| "none".into())
-            ),
-        ),
-    ]
+    )
 }
 
 /// Largest reach (rad) with at most `k` layers, from the best-range search.

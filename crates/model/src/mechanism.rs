@@ -89,7 +89,12 @@ pub struct Guide {
 }
 
 /// One RRR leg.
+///
+/// Built with [`Leg::new`] and its builder methods ([`Leg::branch`], [`Leg::actuated`],
+/// [`Leg::guide`]); its values are checked when the leg joins a [`Mechanism`] (see
+/// [`Mechanism::new`]).
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Leg {
     /// Base joint position `A_i⁰` in the base frame at zero guide offset (m).
     pub base: Vector2<f64>,
@@ -109,6 +114,43 @@ pub struct Leg {
 }
 
 impl Leg {
+    /// An actuated leg without a guide, in the [`Branch::Positive`] working mode: base joint
+    /// `A_i⁰` and platform joint `B̄_i` (m, as documented on the fields), proximal and distal
+    /// links.
+    #[must_use]
+    pub fn new(base: Vector2<f64>, attach: Vector2<f64>, proximal: Link, distal: Link) -> Self {
+        Leg {
+            base,
+            attach,
+            proximal,
+            distal,
+            branch: Branch::Positive,
+            actuated: true,
+            guide: None,
+        }
+    }
+
+    /// The leg in working mode `branch` (eq. 5's sign).
+    #[must_use]
+    pub fn branch(mut self, branch: Branch) -> Self {
+        self.branch = branch;
+        self
+    }
+
+    /// The leg with its base revolute actuated (`true`) or passive (`false`).
+    #[must_use]
+    pub fn actuated(mut self, actuated: bool) -> Self {
+        self.actuated = actuated;
+        self
+    }
+
+    /// The leg with its base revolute on `guide` (`None`: on the ground).
+    #[must_use]
+    pub fn guide(mut self, guide: Option<Guide>) -> Self {
+        self.guide = guide;
+        self
+    }
+
     /// Base joint position `A_i = A_i⁰ + δ_i u_i` (eq. 10) for the guide's current offset.
     pub fn base_point(&self) -> Vector2<f64> {
         match &self.guide {
@@ -130,7 +172,11 @@ pub struct Platform {
 }
 
 /// A validated planar parallel manipulator: legs, platform and gravity.
+///
+/// Built only by [`Mechanism::new`] (or derived from one, e.g. by
+/// [`Mechanism::with_guide_offsets`]), which checks it; the fields stay readable.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Mechanism {
     /// Human-readable name (the scenario's `name`).
     pub name: String,

@@ -230,7 +230,10 @@ fn argmin_err(e: argmin::core::Error) -> Error {
 
 /// Searches `space` for the `(φ, δ)` of least total energy of `scenario` under `accounting`.
 ///
-/// Fails when no grid point is feasible, or the optimum is infeasible on the full path.
+/// Stages: the grid scan (`grid_points`, in parallel), the best grid point, the minimiser from
+/// it (`refine_phi` or `refine_phi_delta`), never worse than the grid, then the optimum's
+/// energy on the full path. Fails when no grid point is feasible, or the optimum is infeasible on
+/// the full path.
 pub fn search(
     scenario: &dyn Study,
     accounting: Accounting,
@@ -243,39 +246,20 @@ pub fn search(
     } else {
         (scenario.trajectory().clone(), None)
     };
-    let phis = grid(space.phi.0, space.phi.1, settings.phi_step);
-    let deltas: Vec<Option<f64>> = match space.delta {
-        Some((a, b)) => grid(a, b, settings.delta_step)
-            .into_iter()
-            .map(Some)
-            .collect(),
-        None => vec![None],
-    };
-    let points: Vec<(f64, Option<f64>)> = phis
-        .iter()
-        .flat_map(|&p| deltas.iter().map(move |&d| (p, d)))
-        .collect();
+    let points = grid_points(space, settings);
     let values: Vec<Option<f64>> = points
         .par_iter()
         .map(|&(p, d)| energy_at(scenario, &spec, accounting, admissible, p, d))
         .collect();
     let feasible = values.iter().filter(|v| v.is_some()).count();
-    let (best_k, best_e) = values
-        .iter()
-        .enumerate()
-        .filter_map(|(k, v)| v.map(|e| (k, e)))
-        .fold(None, |acc: Option<(usize, f64)>, v| match acc {
-            Some(a) if a.1 <= v.1 => Some(a),
-            _ => Some(v),
-        })
-        .ok_or_else(|| {
-            Error::Invalid(format!(
-                "{}: optimum search ({}): no feasible grid point among {}",
-                scenario.name(),
-                space.name,
-                points.len()
-            ))
-        })?;
+    let (best_k, best_e) = lowest(&values).ok_or_else(|| {
+        Error::Invalid(format!(
+            "{}: optimum search ({}): no feasible grid point among {}",
+            scenario.name(),
+            space.name,
+            points.len()
+        ))
+    })?;
     let worst = values.iter().flatten().fold(0.0_f64, |m, v| m.max(v.abs()));
     let evaluations = AtomicUsize::new(points.len());
     let obj = Objective {
@@ -288,95 +272,21 @@ pub fn search(
         evaluations: &evaluations,
     };
     let (phi_b, delta_b) = points[best_k];
-    let h = settings.phi_step;
-    let (phi, delta, e, iters, method) = match delta_b {
-        None => {
-            let a = (phi_b - h).max(space.phi.0);
-            let b = (phi_b + h).min(space.phi.1);
-            let res = Executor::new(
-                Phi1(&obj, None),
-                BrentOpt::new(a, b).set_tolerance(1e-8, settings.phi_tol),
-            )
-            .configure(|s| s.max_iters(settings.max_iters))
-            .run()
-            .map_err(argmin_err)?;
-            let st = res.state();
-            let p = st.get_best_param().copied().unwrap_or(phi_b);
-            (p, None, st.get_best_cost(), st.get_iter(), "Brent")
-        }
-        Some(d0) => {
-            let (dlo, dhi) = space.delta.unwrap_or((d0, d0));
-            let hd = settings.delta_step;
-            let step_in = |x: f64, s: f64, lo: f64, hi: f64| {
-                if x + s <= hi {
-                    x + s
-                } else {
-                    (x - s).max(lo)
-                }
-            };
-            let simplex = vec![
-                vec![phi_b, d0],
-                vec![step_in(phi_b, 0.5 * h, space.phi.0, space.phi.1), d0],
-                vec![phi_b, step_in(d0, 0.5 * hd, dlo, dhi)],
-            ];
-            let tol = 1e-6 * best_e.abs().max(1e-300);
-            let nm = NelderMead::new(simplex)
-                .with_sd_tolerance(tol)
-                .map_err(argmin_err)?;
-            let res = Executor::new(PhiDelta(&obj), nm)
-                .configure(|s| s.max_iters(settings.max_iters))
-                .run()
-                .map_err(argmin_err)?;
-            let st = res.state();
-            let p = st
-                .get_best_param()
-                .cloned()
-                .unwrap_or_else(|| vec![phi_b, d0]);
-            (
-                p[0],
-                Some(p[1]),
-                st.get_best_cost(),
-                st.get_iter(),
-                "Nelder-Mead",
-            )
-        }
+    let found = match delta_b {
+        None => refine_phi(&obj, phi_b, settings)?,
+        Some(d0) => refine_phi_delta(&obj, (phi_b, d0), best_e, settings)?,
     };
     // Never worse than the grid (a minimiser may stop on a worse point of its bracket).
-    let (phi, delta, e) = if e <= best_e {
-        (phi, delta, e)
+    let (phi, delta, e) = if found.energy <= best_e {
+        (found.phi, found.delta, found.energy)
     } else {
         (phi_b, delta_b, best_e)
     };
     let energy_full = if settings.coarse {
-        energy_at(
-            scenario,
-            scenario.trajectory(),
-            accounting,
-            admissible,
-            phi,
-            delta,
-        )
-        .ok_or_else(|| {
-            Error::Invalid(format!(
-                "{}: optimum search ({}): the optimum φ = {:.4}° is infeasible on the full path",
-                scenario.name(),
-                space.name,
-                phi.to_degrees()
-            ))
-        })?
+        full_path_energy(scenario, accounting, admissible, space, (phi, delta))?
     } else {
         e
     };
-    let tol = 2.0 * settings.phi_tol;
-    let on_boundary = (phi - space.phi.0).abs() <= tol
-        || (phi - space.phi.1).abs() <= tol
-        || match (delta, space.delta) {
-            (Some(d), Some((a, b))) => {
-                let td = tol / settings.phi_step * settings.delta_step;
-                (d - a).abs() <= td || (d - b).abs() <= td
-            }
-            _ => false,
-        };
     Ok(Optimum {
         space: space.clone(),
         accounting,
@@ -384,13 +294,162 @@ pub fn search(
         grid_points: points.len(),
         grid_feasible: feasible,
         grid_best: (phi_b, delta_b, best_e),
-        method,
-        iterations: iters,
+        method: found.method,
+        iterations: found.iterations,
         evaluations: evaluations.load(Ordering::Relaxed),
         phi,
         delta,
         energy_search: e,
         energy_full,
-        on_boundary,
+        on_boundary: on_boundary(phi, delta, space, settings),
     })
+}
+
+/// The energy (J) at `(φ, δ)` on the scenario's full path; an error naming the search where it
+/// is infeasible there.
+fn full_path_energy(
+    scenario: &dyn Study,
+    accounting: Accounting,
+    admissible: Admissible,
+    space: &SearchSpace,
+    (phi, delta): (f64, Option<f64>),
+) -> Result<f64, Error> {
+    energy_at(
+        scenario,
+        scenario.trajectory(),
+        accounting,
+        admissible,
+        phi,
+        delta,
+    )
+    .ok_or_else(|| {
+        Error::Invalid(format!(
+            "{}: optimum search ({}): the optimum φ = {:.4}° is infeasible on the full path",
+            scenario.name(),
+            space.name,
+            phi.to_degrees()
+        ))
+    })
+}
+
+/// The points of the initial scan: every φ of the grid (`phi_step`, rad) with every δ of its grid
+/// (`delta_step`, m; `None` without guides), φ-major.
+fn grid_points(space: &SearchSpace, settings: &Settings) -> Vec<(f64, Option<f64>)> {
+    let phis = grid(space.phi.0, space.phi.1, settings.phi_step);
+    let deltas: Vec<Option<f64>> = match space.delta {
+        Some((a, b)) => grid(a, b, settings.delta_step)
+            .into_iter()
+            .map(Some)
+            .collect(),
+        None => vec![None],
+    };
+    phis.iter()
+        .flat_map(|&p| deltas.iter().map(move |&d| (p, d)))
+        .collect()
+}
+
+/// Index and value of the lowest feasible value (the first of equal ones), `None` when none is.
+fn lowest(values: &[Option<f64>]) -> Option<(usize, f64)> {
+    values
+        .iter()
+        .enumerate()
+        .filter_map(|(k, v)| v.map(|e| (k, e)))
+        .fold(None, |acc: Option<(usize, f64)>, v| match acc {
+            Some(a) if a.1 <= v.1 => Some(a),
+            _ => Some(v),
+        })
+}
+
+/// Where a minimiser stopped: `(φ [rad], δ [m])`, its energy on the searched path (J), its
+/// iterations and its name.
+struct Refined {
+    phi: f64,
+    delta: Option<f64>,
+    energy: f64,
+    iterations: u64,
+    method: &'static str,
+}
+
+/// Brent's method on φ alone in the bracket of one grid step either side of `phi_b` (clipped to
+/// the box).
+fn refine_phi(obj: &Objective, phi_b: f64, settings: &Settings) -> Result<Refined, Error> {
+    let h = settings.phi_step;
+    let a = (phi_b - h).max(obj.space.phi.0);
+    let b = (phi_b + h).min(obj.space.phi.1);
+    let res = Executor::new(
+        Phi1(obj, None),
+        BrentOpt::new(a, b).set_tolerance(1e-8, settings.phi_tol),
+    )
+    .configure(|s| s.max_iters(settings.max_iters))
+    .run()
+    .map_err(argmin_err)?;
+    let st = res.state();
+    Ok(Refined {
+        phi: st.get_best_param().copied().unwrap_or(phi_b),
+        delta: None,
+        energy: st.get_best_cost(),
+        iterations: st.get_iter(),
+        method: "Brent",
+    })
+}
+
+/// Nelder–Mead on `(φ, δ)` from the grid point `(phi_b, d0)` with a simplex of half a grid step
+/// along each axis (inwards at the box's edge); it stops when the simplex's spread of energies is
+/// within 1e-6 of the grid's best energy `best_e`.
+fn refine_phi_delta(
+    obj: &Objective,
+    (phi_b, d0): (f64, f64),
+    best_e: f64,
+    settings: &Settings,
+) -> Result<Refined, Error> {
+    let space = obj.space;
+    let (h, hd) = (settings.phi_step, settings.delta_step);
+    let (dlo, dhi) = space.delta.unwrap_or((d0, d0));
+    let step_in = |x: f64, s: f64, lo: f64, hi: f64| {
+        if x + s <= hi {
+            x + s
+        } else {
+            (x - s).max(lo)
+        }
+    };
+    let simplex = vec![
+        vec![phi_b, d0],
+        vec![step_in(phi_b, 0.5 * h, space.phi.0, space.phi.1), d0],
+        vec![phi_b, step_in(d0, 0.5 * hd, dlo, dhi)],
+    ];
+    let tol = 1e-6 * best_e.abs().max(1e-300);
+    let nm = NelderMead::new(simplex)
+        .with_sd_tolerance(tol)
+        .map_err(argmin_err)?;
+    let res = Executor::new(PhiDelta(obj), nm)
+        .configure(|s| s.max_iters(settings.max_iters))
+        .run()
+        .map_err(argmin_err)?;
+    let st = res.state();
+    let p = st
+        .get_best_param()
+        .cloned()
+        .unwrap_or_else(|| vec![phi_b, d0]);
+    Ok(Refined {
+        phi: p[0],
+        delta: Some(p[1]),
+        energy: st.get_best_cost(),
+        iterations: st.get_iter(),
+        method: "Nelder-Mead",
+    })
+}
+
+/// Whether `(φ, δ)` lies within two φ tolerances of the box's edge (δ's tolerance scaled by
+/// `delta_step / phi_step`).
+fn on_boundary(phi: f64, delta: Option<f64>, space: &SearchSpace, settings: &Settings) -> bool {
+    let tol = 2.0 * settings.phi_tol;
+    (phi - space.phi.0).abs() <= tol
+        || (phi - space.phi.1).abs() <= tol
+        || match (delta, space.delta) {
+            (Some(d), Some((a, b))) => {
+                let td = tol / settings.phi_step * settings.delta_step;
+                (d - a).abs() <= td || (d - b).abs() <= td
+            }
+            _ => false,
+        }
 }

@@ -12,6 +12,7 @@ use nalgebra::{Vector2, Vector3};
 
 /// Normalised time profile `s(u)`, `u ∈ [0, 1]`, of a rest-to-rest segment.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Profile {
     /// `s = 10u³ − 15u⁴ + 6u⁵`: zero velocity and acceleration at both ends (the paper's choice).
     Quintic,

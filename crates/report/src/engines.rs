@@ -17,6 +17,7 @@ use pkm_engines::simulation::{Run, RunKind, SimulationReport};
 use pkm_model::energy::Accounting;
 use pkm_model::error::Error;
 use pkm_model::sweep::CellResult;
+use pkm_scenario::collision::CollisionSpec;
 use pkm_scenario::tables::fmt;
 use pkm_scenario::Scenario;
 
@@ -432,7 +433,6 @@ fn solver_settings_text(r: &SimulationReport) -> String {
 /// the layer results and the analytic-vs-parry agreement (the report's table, and the lines
 /// `cargo xtask collisions` prints).
 pub fn collision_rows(r: &CollisionReport) -> Vec<Vec<String>> {
-    let spec = &r.spec;
     let mut rows = vec![
         vec![
             "feasible over the whole square".to_string(),
@@ -444,21 +444,48 @@ pub fn collision_rows(r: &CollisionReport) -> Vec<Vec<String>> {
         ],
         vec![
             format!("band around {:.0}°", r.requested.lo.to_degrees()),
-            match &r.anchor_band {
-                Some(b) => format!(
-                    "{} — requested {} {}",
-                    b.degrees(),
-                    r.requested.degrees(),
-                    if r.band.is_some() {
-                        "covered"
-                    } else {
-                        "NOT covered"
-                    }
-                ),
-                None => "none (infeasible there)".into(),
-            },
+            band_text(r),
         ],
     ];
+    rows.extend(limit_rows(r));
+    rows.extend(layer_rows(r));
+    let a = &r.agreement;
+    rows.push(vec![
+        "analytic vs parry2d".into(),
+        format!(
+            "{} (pose, pair) samples: {} agree, {} within ±{} m of contact, {} disagree; \
+             max |Δd| where apart {} m",
+            a.samples,
+            a.agree,
+            a.in_band,
+            sig(r.spec.agreement_band, 2),
+            a.failures,
+            sig(a.max_separated_error, 2)
+        ),
+    ]);
+    rows
+}
+
+/// The feasible band around the anchor and whether it covers the requested range.
+fn band_text(r: &CollisionReport) -> String {
+    match &r.anchor_band {
+        Some(b) => format!(
+            "{} — requested {} {}",
+            b.degrees(),
+            r.requested.degrees(),
+            if r.band.is_some() {
+                "covered"
+            } else {
+                "NOT covered"
+            }
+        ),
+        None => "none (infeasible there)".into(),
+    }
+}
+
+/// What ends the band below and above, then each limiting pair with its first colliding pose.
+fn limit_rows(r: &CollisionReport) -> Vec<Vec<String>> {
+    let mut rows = Vec::new();
     for (name, l) in ["limit below", "limit above"].iter().zip(&r.limits) {
         rows.push(vec![
             name.to_string(),
@@ -494,8 +521,13 @@ pub fn collision_rows(r: &CollisionReport) -> Vec<Vec<String>> {
             ),
         ]);
     }
+    rows
+}
+
+/// The fewest layers for the requested range, then the best band with each number of layers.
+fn layer_rows(r: &CollisionReport) -> Vec<Vec<String>> {
     let ly = &r.layers;
-    rows.push(vec![
+    let mut rows = vec![vec![
         format!("fewest layers for {}", ly.requested.degrees()),
         format!(
             "{} ({}){}",
@@ -507,7 +539,7 @@ pub fn collision_rows(r: &CollisionReport) -> Vec<Vec<String>> {
                 "; the range is not reachable and non-singular everywhere"
             }
         ),
-    ]);
+    ]];
     for b in &ly.best {
         rows.push(vec![
             format!("best band with ≤ {} layer(s)", b.k),
@@ -518,20 +550,6 @@ pub fn collision_rows(r: &CollisionReport) -> Vec<Vec<String>> {
             },
         ]);
     }
-    let a = &r.agreement;
-    rows.push(vec![
-        "analytic vs parry2d".into(),
-        format!(
-            "{} (pose, pair) samples: {} agree, {} within ±{} m of contact, {} disagree; \
-             max |Δd| where apart {} m",
-            a.samples,
-            a.agree,
-            a.in_band,
-            sig(spec.agreement_band, 2),
-            a.failures,
-            sig(a.max_separated_error, 2)
-        ),
-    ]);
     rows
 }
 
@@ -550,7 +568,6 @@ pub fn collision_section(
         Err(e) => return Ok(failed_section(TITLE, sc, COLLISION_RUN_CHECK, e)),
     };
     let slug = slug(&sc.name);
-    let spec = &r.spec;
     let mut s = Section::new(TITLE);
     s.scenario = Some(sc.name.clone());
     s.text(format!(
@@ -564,36 +581,9 @@ pub fn collision_section(
         r.pairs.len()
     ));
     s.text(table(&["", "result"], &collision_rows(r)));
-    if let Some(band) = r.anchor_band {
-        let outside: Vec<String> = sc
-            .sweep
-            .phi
-            .iter()
-            .filter(|&&p| p < band.lo - 1e-9 || p > band.hi + 1e-9)
-            .map(|p| format!("{:.0}°", p.to_degrees()))
-            .collect();
-        if !outside.is_empty() {
-            s.text(format!(
-                "Sweep orientations outside the band around {:.0}° with this scenario's layers: \
-                 {}. Their energies (analytic sweep, maps) assume the links are built on \
-                 separate layers (e.g. the fewest-layer assignment above), as the paper says \
-                 they can be.",
-                r.requested.lo.to_degrees(),
-                outside.join(", ")
-            ));
-        }
+    if let Some(text) = outside_band_text(sc, r) {
+        s.text(text);
     }
-    let (phi, clearance): (Vec<f64>, Vec<f64>) = r
-        .rows
-        .iter()
-        .map(|row| {
-            (
-                row.phi.to_degrees(),
-                row.min_clearance.map_or(f64::NAN, |c| c.0 * 1e3),
-            )
-        })
-        .unzip();
-    let zero = vec![0.0; phi.len()];
     s.figure(
         format!("{slug}/collision_clearance.svg"),
         format!(
@@ -601,15 +591,7 @@ pub fn collision_section(
              (below 0: links overlap)",
             sc.name
         ),
-        plots::line_chart(
-            &format!("{}: minimum link clearance", sc.name),
-            "φ (°)",
-            "clearance (mm)",
-            &[
-                Line::new("min clearance", phi.clone(), clearance),
-                Line::new("contact", phi, zero).colour(3),
-            ],
-        )?,
+        clearance_chart(sc, r)?,
     );
     for (stem, svg) in collision::svg::limiting_drawings(r)? {
         s.figure(
@@ -629,28 +611,82 @@ pub fn collision_section(
     s.checks = checks;
     s.assume(
         format!("{}: link geometry (not in the paper)", sc.name),
-        format!(
-            "proximal width {} m, distal width {} m, {:?} links, platform hull grown by {} m; \
-             layers proximal {:?}, distal {:?}, platform {}; φ {}…{}° step {}°, grid {}×{}, {} \
-             path points; non-singular: leg ≥ {}, parallel ≥ {}",
-            num(spec.proximal_width),
-            num(spec.distal_width),
-            spec.link_shape,
-            num(spec.platform_margin),
-            spec.proximal_layers,
-            spec.distal_layers,
-            spec.platform_layer,
-            num(spec.phi_min.to_degrees()),
-            num(spec.phi_max.to_degrees()),
-            num(spec.phi_step.to_degrees()),
-            spec.grid,
-            spec.grid,
-            spec.path_points,
-            num(spec.min_leg_measure),
-            num(spec.min_parallel_measure)
-        ),
+        link_geometry_text(&r.spec),
     );
     Ok(s)
+}
+
+/// The sweep orientations of the scenario outside the band around the anchor, whose energies
+/// assume separate layers; `None` when there is no band or every orientation is inside it.
+fn outside_band_text(sc: &Scenario, r: &CollisionReport) -> Option<String> {
+    let band = r.anchor_band?;
+    let outside: Vec<String> = sc
+        .sweep
+        .phi
+        .iter()
+        .filter(|&&p| p < band.lo - 1e-9 || p > band.hi + 1e-9)
+        .map(|p| format!("{:.0}°", p.to_degrees()))
+        .collect();
+    if outside.is_empty() {
+        return None;
+    }
+    Some(format!(
+        "Sweep orientations outside the band around {:.0}° with this scenario's layers: \
+         {}. Their energies (analytic sweep, maps) assume the links are built on \
+         separate layers (e.g. the fewest-layer assignment above), as the paper says \
+         they can be.",
+        r.requested.lo.to_degrees(),
+        outside.join(", ")
+    ))
+}
+
+/// The smallest same-layer clearance (mm) against φ (°), with the contact line at 0.
+fn clearance_chart(sc: &Scenario, r: &CollisionReport) -> Result<String, Error> {
+    let (phi, clearance): (Vec<f64>, Vec<f64>) = r
+        .rows
+        .iter()
+        .map(|row| {
+            (
+                row.phi.to_degrees(),
+                row.min_clearance.map_or(f64::NAN, |c| c.0 * 1e3),
+            )
+        })
+        .unzip();
+    let zero = vec![0.0; phi.len()];
+    plots::line_chart(
+        &format!("{}: minimum link clearance", sc.name),
+        "φ (°)",
+        "clearance (mm)",
+        &[
+            Line::new("min clearance", phi.clone(), clearance),
+            Line::new("contact", phi, zero).colour(3),
+        ],
+    )
+}
+
+/// The collision geometry and sweep settings the paper does not give: widths and margin (m),
+/// shape, layers, the φ range (°), the grid and path points, the conditioning thresholds.
+fn link_geometry_text(spec: &CollisionSpec) -> String {
+    format!(
+        "proximal width {} m, distal width {} m, {:?} links, platform hull grown by {} m; \
+         layers proximal {:?}, distal {:?}, platform {}; φ {}…{}° step {}°, grid {}×{}, {} \
+         path points; non-singular: leg ≥ {}, parallel ≥ {}",
+        num(spec.proximal_width),
+        num(spec.distal_width),
+        spec.link_shape,
+        num(spec.platform_margin),
+        spec.proximal_layers,
+        spec.distal_layers,
+        spec.platform_layer,
+        num(spec.phi_min.to_degrees()),
+        num(spec.phi_max.to_degrees()),
+        num(spec.phi_step.to_degrees()),
+        spec.grid,
+        spec.grid,
+        spec.path_points,
+        num(spec.min_leg_measure),
+        num(spec.min_parallel_measure)
+    )
 }
 
 /// The cross-machine orientation claim of the paper (the 4RRR reaches larger φ): `checks` are
@@ -699,32 +735,6 @@ pub fn fitted_section(
         results.len(),
         accounting.name()
     ));
-    let rows: Vec<Vec<String>> = comparison
-        .fits
-        .iter()
-        .map(|f| {
-            vec![
-                format!(
-                    "`{}`{}",
-                    f.accounting.name(),
-                    if f.accounting == accounting {
-                        " (fitted)"
-                    } else {
-                        ""
-                    }
-                ),
-                f.cells.to_string(),
-                f.spearman.map(|v| sig(v, 3)).unwrap_or_else(|| "—".into()),
-                f.rms_log_normalised
-                    .map(|v| sig(v, 3))
-                    .unwrap_or_else(|| "—".into()),
-                f.median_ratio
-                    .map(|v| sig(v, 4))
-                    .unwrap_or_else(|| "—".into()),
-                format!("{}/{}", f.claims_held, f.claims_evaluated),
-            ]
-        })
-        .collect();
     s.text(table(
         &[
             "accounting",
@@ -734,7 +744,7 @@ pub fn fitted_section(
             "median run/paper",
             "claims held",
         ],
-        &rows,
+        &fit_rows(comparison, accounting),
     ));
     if !failed.is_empty() {
         s.text(format!(
@@ -764,4 +774,34 @@ pub fn fitted_section(
         );
     }
     s
+}
+
+/// One row per accounting of the fitted machines' agreement with the paper: cells compared, rank
+/// correlation, RMS log of the normalised ratio, median ratio and claims held (the fitted
+/// accounting marked).
+fn fit_rows(comparison: &PaperComparison, accounting: Accounting) -> Vec<Vec<String>> {
+    let or_dash =
+        |v: Option<f64>, digits: usize| v.map(|v| sig(v, digits)).unwrap_or_else(|| "—".into());
+    comparison
+        .fits
+        .iter()
+        .map(|f| {
+            vec![
+                format!(
+                    "`{}`{}",
+                    f.accounting.name(),
+                    if f.accounting == accounting {
+                        " (fitted)"
+                    } else {
+                        ""
+                    }
+                ),
+                f.cells.to_string(),
+                or_dash(f.spearman, 3),
+                or_dash(f.rms_log_normalised, 3),
+                or_dash(f.median_ratio, 4),
+                format!("{}/{}", f.claims_held, f.claims_evaluated),
+            ]
+        })
+        .collect()
 }

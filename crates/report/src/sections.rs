@@ -12,6 +12,7 @@ use pkm_agreement::paper::{self, deg, PaperComparison};
 use pkm_agreement::Check;
 use pkm_model::energy::Accounting;
 use pkm_model::error::Error;
+use pkm_model::mechanism::Mechanism;
 use pkm_model::optimum::{Optimum, Settings};
 use pkm_model::sweep::{Cell, CellResult};
 use pkm_scenario::tables::{self, fmt};
@@ -90,6 +91,48 @@ pub fn scenario_assumptions(sec: &mut Section, sc: &Scenario) {
     let n = &sc.name;
     let m = &sc.mechanism;
     sec.assume(format!("{n}: file"), sc.path.display().to_string());
+    sec.assume(format!("{n}: geometry"), geometry_text(m));
+    sec.assume(format!("{n}: links"), links_text(m));
+    sec.assume(
+        format!("{n}: platform"),
+        format!(
+            "{} kg, {} kg·m², COM ({}, {}) m; gravity ({}, {}) m/s²",
+            num(m.platform.mass),
+            num(m.platform.inertia),
+            num(m.platform.com.x),
+            num(m.platform.com.y),
+            num(m.gravity.x),
+            num(m.gravity.y)
+        ),
+    );
+    sec.assume(
+        format!("{n}: trajectory (segment durations, dt)"),
+        trajectory_text(&sc.trajectory),
+    );
+    sec.assume(
+        format!("{n}: energy accounting"),
+        format!(
+            "primary `{}`; all of {} computed; totals by the trapezoid rule over the samples, \
+             maps by eq. (16) E(n) = P(n)·Δt",
+            sc.accounting.name(),
+            Accounting::ALL.map(|a| a.name()).join(", ")
+        ),
+    );
+    sec.assume(format!("{n}: sweep grid"), sweep_grid_text(sc));
+    if sc.test_override.active() {
+        sec.assume(
+            format!("{n}: TEST OVERRIDE"),
+            format!(
+                "every mass and inertia of the analytic model under comparison multiplied by {} \
+                 (test-only: this scenario is meant to fail)",
+                sc.test_override.analytic_mass_scale
+            ),
+        );
+    }
+}
+
+/// Every leg's joints (m), working mode, actuation and guide, `; `-separated.
+fn geometry_text(m: &Mechanism) -> String {
     let legs: Vec<String> = m
         .legs
         .iter()
@@ -117,7 +160,11 @@ pub fn scenario_assumptions(sec: &mut Section, sc: &Scenario) {
             )
         })
         .collect();
-    sec.assume(format!("{n}: geometry"), legs.join("; "));
+    legs.join("; ")
+}
+
+/// Every leg's two links: length (m), mass (kg), centre of mass (m) and inertia (kg·m²).
+fn links_text(m: &Mechanism) -> String {
     let links: Vec<String> = m
         .legs
         .iter()
@@ -137,67 +184,33 @@ pub fn scenario_assumptions(sec: &mut Section, sc: &Scenario) {
             )
         })
         .collect();
-    sec.assume(format!("{n}: links"), links.join("; "));
-    sec.assume(
-        format!("{n}: platform"),
-        format!(
-            "{} kg, {} kg·m², COM ({}, {}) m; gravity ({}, {}) m/s²",
-            num(m.platform.mass),
-            num(m.platform.inertia),
-            num(m.platform.com.x),
-            num(m.platform.com.y),
-            num(m.gravity.x),
-            num(m.gravity.y)
-        ),
-    );
-    sec.assume(
-        format!("{n}: trajectory (segment durations, dt)"),
-        trajectory_text(&sc.trajectory),
-    );
-    sec.assume(
-        format!("{n}: energy accounting"),
-        format!(
-            "primary `{}`; all of {} computed; totals by the trapezoid rule over the samples, \
-             maps by eq. (16) E(n) = P(n)·Δt",
-            sc.accounting.name(),
-            Accounting::ALL.map(|a| a.name()).join(", ")
-        ),
-    );
-    sec.assume(
-        format!("{n}: sweep grid"),
-        format!(
-            "φ = {}{}",
-            sc.sweep
-                .phi
-                .iter()
-                .map(|p| deg(p.to_degrees()))
-                .collect::<Vec<_>>()
-                .join(", "),
-            if sc.sweep.delta.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    "; δ = {} m",
-                    sc.sweep
-                        .delta
-                        .iter()
-                        .map(|d| d.to_string())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            }
-        ),
-    );
-    if sc.test_override.active() {
-        sec.assume(
-            format!("{n}: TEST OVERRIDE"),
+    links.join("; ")
+}
+
+/// The sweep's orientations (°) and, with guides, its offsets (m).
+fn sweep_grid_text(sc: &Scenario) -> String {
+    format!(
+        "φ = {}{}",
+        sc.sweep
+            .phi
+            .iter()
+            .map(|p| deg(p.to_degrees()))
+            .collect::<Vec<_>>()
+            .join(", "),
+        if sc.sweep.delta.is_empty() {
+            String::new()
+        } else {
             format!(
-                "every mass and inertia of the analytic model under comparison multiplied by {} \
-                 (test-only: this scenario is meant to fail)",
-                sc.test_override.analytic_mass_scale
-            ),
-        );
-    }
+                "; δ = {} m",
+                sc.sweep
+                    .delta
+                    .iter()
+                    .map(|d| d.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
+    )
 }
 
 /// The analytic-model subsection of one scenario: its sweep table, self-checks and the torque
@@ -546,8 +559,55 @@ fn claims_part(s: &mut Section, cmp: &PaperComparison) {
 /// Table 2 side by side and normalised (folded), and its CSV; returns this run's 3RRR φ = 0
 /// cell under each accounting (the normalisation).
 fn table_part(s: &mut Section, cmp: &PaperComparison) -> Result<Vec<Option<f64>>, Error> {
-    let p_ref = cmp.paper.reference();
-    let run_ref: Vec<Option<f64>> = Accounting::ALL
+    let run_ref = run_reference(cmp);
+    let rows = table_rows(cmp, &run_ref);
+    let mut h1 = vec!["manipulator", "φ", "δ (m)", "paper (J)"];
+    let acc_cols: Vec<String> = Accounting::ALL
+        .iter()
+        .map(|a| format!("run `{}` J (×ratio)", a.name()))
+        .collect();
+    h1.extend(acc_cols.iter().map(String::as_str));
+    let mut h2 = vec!["manipulator", "φ", "δ (m)", "paper"];
+    let norm_cols: Vec<String> = Accounting::ALL
+        .iter()
+        .map(|a| format!("run `{}`", a.name()))
+        .collect();
+    h2.extend(norm_cols.iter().map(String::as_str));
+    s.text(format!(
+        "<details><summary>Table 2 side by side: the paper and this run under every accounting, \
+         with run/paper ratios ({} rows)</summary>\n\n{}\n</details>",
+        rows.side.len(),
+        table(&h1, &rows.side)
+    ));
+    s.text(format!(
+        "<details><summary>Table 2 normalised by each table's 3RRR φ = 0 cell ({} rows)</summary>\n\n{}\n</details>",
+        rows.norm.len(),
+        table(&h2, &rows.norm)
+    ));
+    let mut ch = vec![
+        "manipulator".to_string(),
+        "phi_deg".into(),
+        "delta_m".into(),
+        "paper_j".into(),
+        "paper_normalised".into(),
+    ];
+    for a in Accounting::ALL {
+        ch.push(format!("run_{}_j", a.name()));
+        ch.push(format!("ratio_{}", a.name()));
+        ch.push(format!("normalised_{}", a.name()));
+    }
+    let chr: Vec<&str> = ch.iter().map(String::as_str).collect();
+    s.data(
+        "paper/table2_comparison.csv",
+        "Table 2: the paper, this run under every accounting, ratios and normalised values",
+        csv_bytes(&chr, &rows.csv)?,
+    );
+    Ok(run_ref)
+}
+
+/// This run's 3RRR φ = 0 cell under each accounting (J), the normalisation of Table 2.
+fn run_reference(cmp: &PaperComparison) -> Vec<Option<f64>> {
+    Accounting::ALL
         .iter()
         .map(|&a| {
             cmp.cells
@@ -559,10 +619,26 @@ fn table_part(s: &mut Section, cmp: &PaperComparison) -> Result<Vec<Option<f64>>
                 })
                 .and_then(|c| c.run[a.index()])
         })
-        .collect();
-    let mut side = Vec::new();
-    let mut norm = Vec::new();
-    let mut csv_rows = Vec::new();
+        .collect()
+}
+
+/// Table 2's rows three ways: side by side (J, with run/paper ratios), normalised by each
+/// table's reference cell, and the CSV's.
+struct TableRows {
+    side: Vec<Vec<String>>,
+    norm: Vec<Vec<String>>,
+    csv: Vec<Vec<String>>,
+}
+
+/// One row per Table-2 cell of `cmp`, in each of the three forms; `run_ref` as from
+/// `run_reference`.
+fn table_rows(cmp: &PaperComparison, run_ref: &[Option<f64>]) -> TableRows {
+    let p_ref = cmp.paper.reference();
+    let mut rows = TableRows {
+        side: Vec::new(),
+        norm: Vec::new(),
+        csv: Vec::new(),
+    };
     for c in &cmp.cells {
         let mut row = vec![
             c.manipulator.clone(),
@@ -593,52 +669,11 @@ fn table_part(s: &mut Section, cmp: &PaperComparison) -> Result<Vec<Option<f64>>
             nrow.push(opt(n));
             crow.extend([opt_fmt(c.run[k]), opt_fmt(c.ratio(a)), opt_fmt(n)]);
         }
-        side.push(row);
-        norm.push(nrow);
-        csv_rows.push(crow);
+        rows.side.push(row);
+        rows.norm.push(nrow);
+        rows.csv.push(crow);
     }
-    let mut h1 = vec!["manipulator", "φ", "δ (m)", "paper (J)"];
-    let acc_cols: Vec<String> = Accounting::ALL
-        .iter()
-        .map(|a| format!("run `{}` J (×ratio)", a.name()))
-        .collect();
-    h1.extend(acc_cols.iter().map(String::as_str));
-    let mut h2 = vec!["manipulator", "φ", "δ (m)", "paper"];
-    let norm_cols: Vec<String> = Accounting::ALL
-        .iter()
-        .map(|a| format!("run `{}`", a.name()))
-        .collect();
-    h2.extend(norm_cols.iter().map(String::as_str));
-    s.text(format!(
-        "<details><summary>Table 2 side by side: the paper and this run under every accounting, \
-         with run/paper ratios ({} rows)</summary>\n\n{}\n</details>",
-        side.len(),
-        table(&h1, &side)
-    ));
-    s.text(format!(
-        "<details><summary>Table 2 normalised by each table's 3RRR φ = 0 cell ({} rows)</summary>\n\n{}\n</details>",
-        norm.len(),
-        table(&h2, &norm)
-    ));
-    let mut ch = vec![
-        "manipulator".to_string(),
-        "phi_deg".into(),
-        "delta_m".into(),
-        "paper_j".into(),
-        "paper_normalised".into(),
-    ];
-    for a in Accounting::ALL {
-        ch.push(format!("run_{}_j", a.name()));
-        ch.push(format!("ratio_{}", a.name()));
-        ch.push(format!("normalised_{}", a.name()));
-    }
-    let chr: Vec<&str> = ch.iter().map(String::as_str).collect();
-    s.data(
-        "paper/table2_comparison.csv",
-        "Table 2: the paper, this run under every accounting, ratios and normalised values",
-        csv_bytes(&chr, &csv_rows)?,
-    );
-    Ok(run_ref)
+    rows
 }
 
 /// Table 2 as curves against φ under the primary accounting (the paper's values as markers),

@@ -189,8 +189,63 @@ impl FileCollision {
             self.proximal_width.unwrap_or(d.proximal_width),
         )?;
         let distal_width = positive("distal_width", self.distal_width.unwrap_or(d.distal_width))?;
-        let half_min = 0.5 * proximal_width.min(distal_width);
-        let link_shape = match self.link_shape.as_deref().unwrap_or("capsule") {
+        let link_shape = self.link_shape(0.5 * proximal_width.min(distal_width))?;
+        let or =
+            |field: &str, v: Option<f64>, default: f64| non_negative(field, v.unwrap_or(default));
+        let platform_margin = or("platform_margin", self.platform_margin, d.platform_margin)?;
+        let proximal_layers = layers("proximal_layers", &self.proximal_layers, n)?;
+        let distal_layers = layers("distal_layers", &self.distal_layers, n)?;
+        let (phi_min, phi_max, phi_step) = self.orientations(&d)?;
+        let (grid, path_points) = self.positions(&d)?;
+        let min_leg_measure = or("min_leg_measure", self.min_leg_measure, d.min_leg_measure)?;
+        let min_parallel_measure = or(
+            "min_parallel_measure",
+            self.min_parallel_measure,
+            d.min_parallel_measure,
+        )?;
+        let agreement_band = or("agreement_band", self.agreement_band, d.agreement_band)?;
+        let distance_tolerance = or(
+            "distance_tolerance",
+            self.distance_tolerance,
+            d.distance_tolerance,
+        )?;
+        let distance_window = or("distance_window", self.distance_window, d.distance_window)?;
+        let requested_phi = self.requested_phi(&d, (phi_min, phi_max, phi_step))?;
+        let max_layers = self.max_layers.unwrap_or(d.max_layers);
+        if !(1..=8).contains(&max_layers) {
+            return Err((
+                "max_layers".into(),
+                format!("must be between 1 and 8, got {max_layers}"),
+            ));
+        }
+        Ok(CollisionSpec {
+            proximal_width,
+            distal_width,
+            link_shape,
+            platform_margin,
+            proximal_layers,
+            distal_layers,
+            platform_layer: self.platform_layer.unwrap_or(0),
+            phi_min,
+            phi_max,
+            phi_step,
+            grid,
+            path_points,
+            min_leg_measure,
+            min_parallel_measure,
+            agreement_band,
+            distance_tolerance,
+            distance_window,
+            requested_phi,
+            max_layers,
+        })
+    }
+
+    /// The link shape; a rounded rectangle's corner radius must stay below `half_min`, half the
+    /// narrowest link width (m), and its end margin at least the corner radius. The two
+    /// rectangle fields are refused for capsules.
+    fn link_shape(&self, half_min: f64) -> Result<LinkShape, (String, String)> {
+        match self.link_shape.as_deref().unwrap_or("capsule") {
             "capsule" => {
                 for (f, v) in [
                     ("corner_radius", self.corner_radius),
@@ -203,7 +258,7 @@ impl FileCollision {
                         ));
                     }
                 }
-                LinkShape::Capsule
+                Ok(LinkShape::Capsule)
             }
             "rounded_rectangle" => {
                 let corner_radius =
@@ -227,34 +282,21 @@ impl FileCollision {
                         ),
                     ));
                 }
-                LinkShape::RoundedRectangle {
+                Ok(LinkShape::RoundedRectangle {
                     corner_radius,
                     end_margin,
-                }
+                })
             }
-            other => {
-                return Err((
-                    "link_shape".into(),
-                    format!("unknown shape `{other}`: use \"capsule\" or \"rounded_rectangle\""),
-                ))
-            }
-        };
-        let platform_margin = non_negative(
-            "platform_margin",
-            self.platform_margin.unwrap_or(d.platform_margin),
-        )?;
-        let layers = |field: &str, v: &Option<Vec<u32>>| -> Result<Vec<u32>, (String, String)> {
-            match v {
-                None => Ok(vec![0; n]),
-                Some(l) if l.len() == n => Ok(l.clone()),
-                Some(l) => Err((
-                    field.into(),
-                    format!("{} layers for {n} legs: give one per leg", l.len()),
-                )),
-            }
-        };
-        let proximal_layers = layers("proximal_layers", &self.proximal_layers)?;
-        let distal_layers = layers("distal_layers", &self.distal_layers)?;
+            other => Err((
+                "link_shape".into(),
+                format!("unknown shape `{other}`: use \"capsule\" or \"rounded_rectangle\""),
+            )),
+        }
+    }
+
+    /// The sweep's `(φ_min, φ_max, step)` (rad, written in degrees): finite, a non-empty range,
+    /// a positive step, at most a million orientations.
+    fn orientations(&self, d: &CollisionSpec) -> Result<(f64, f64, f64), (String, String)> {
         let deg = |field: &str, v: Option<f64>, def: f64| -> Result<f64, (String, String)> {
             match v {
                 None => Ok(def),
@@ -280,6 +322,11 @@ impl FileCollision {
                 "gives more than a million orientations".into(),
             ));
         }
+        Ok((phi_min, phi_max, phi_step))
+    }
+
+    /// Positions per side of the grid (2…1000) and along the path (at most a million).
+    fn positions(&self, d: &CollisionSpec) -> Result<(usize, usize), (String, String)> {
         let grid = self.grid.unwrap_or(d.grid);
         if !(2..=1000).contains(&grid) {
             return Err((
@@ -294,26 +341,16 @@ impl FileCollision {
                 format!("must be at most 1000000, got {path_points}"),
             ));
         }
-        let min_leg_measure = non_negative(
-            "min_leg_measure",
-            self.min_leg_measure.unwrap_or(d.min_leg_measure),
-        )?;
-        let min_parallel_measure = non_negative(
-            "min_parallel_measure",
-            self.min_parallel_measure.unwrap_or(d.min_parallel_measure),
-        )?;
-        let agreement_band = non_negative(
-            "agreement_band",
-            self.agreement_band.unwrap_or(d.agreement_band),
-        )?;
-        let distance_tolerance = non_negative(
-            "distance_tolerance",
-            self.distance_tolerance.unwrap_or(d.distance_tolerance),
-        )?;
-        let distance_window = non_negative(
-            "distance_window",
-            self.distance_window.unwrap_or(d.distance_window),
-        )?;
+        Ok((grid, path_points))
+    }
+
+    /// The requested range (rad, written in degrees): `[low, high]` with `low ≤ high`, inside the
+    /// sweep `(φ_min, φ_max, step)` to 1e-9 of a step.
+    fn requested_phi(
+        &self,
+        d: &CollisionSpec,
+        (phi_min, phi_max, phi_step): (f64, f64, f64),
+    ) -> Result<[f64; 2], (String, String)> {
         let requested_phi = match self.requested_phi_deg {
             None => d.requested_phi,
             Some([a, b]) => {
@@ -343,33 +380,19 @@ impl FileCollision {
                 ),
             ));
         }
-        let max_layers = self.max_layers.unwrap_or(d.max_layers);
-        if !(1..=8).contains(&max_layers) {
-            return Err((
-                "max_layers".into(),
-                format!("must be between 1 and 8, got {max_layers}"),
-            ));
-        }
-        Ok(CollisionSpec {
-            proximal_width,
-            distal_width,
-            link_shape,
-            platform_margin,
-            proximal_layers,
-            distal_layers,
-            platform_layer: self.platform_layer.unwrap_or(0),
-            phi_min,
-            phi_max,
-            phi_step,
-            grid,
-            path_points,
-            min_leg_measure,
-            min_parallel_measure,
-            agreement_band,
-            distance_tolerance,
-            distance_window,
-            requested_phi,
-            max_layers,
-        })
+        Ok(requested_phi)
+    }
+}
+
+/// One layer per leg (every leg on layer 0 when not given); an error naming `field` for a list of
+/// the wrong length.
+fn layers(field: &str, v: &Option<Vec<u32>>, n: usize) -> Result<Vec<u32>, (String, String)> {
+    match v {
+        None => Ok(vec![0; n]),
+        Some(l) if l.len() == n => Ok(l.clone()),
+        Some(l) => Err((
+            field.into(),
+            format!("{} layers for {n} legs: give one per leg", l.len()),
+        )),
     }
 }

@@ -606,15 +606,12 @@ fn build_leg(
             })
         }
     };
-    Ok(Leg {
-        base: Vector2::from(l.base),
-        attach: Vector2::from(*att),
-        proximal,
-        distal,
-        branch,
-        actuated: l.actuated,
-        guide,
-    })
+    Ok(
+        Leg::new(Vector2::from(l.base), Vector2::from(*att), proximal, distal)
+            .branch(branch)
+            .actuated(l.actuated)
+            .guide(guide),
+    )
 }
 
 /// The trajectory as written, sized and checked (durations against dt) without sampling it.

@@ -399,80 +399,98 @@ fn paper_links(path: &std::path::Path) -> Result<([PaperLink; 2], [InertiaRef; 2
     Ok((links, refs))
 }
 
+/// The error for a scenario that cannot serve as a calibration template, and why.
+fn not_template(s: &Scenario, what: &str) -> Error {
+    Error::Invalid(format!(
+        "{}: cannot serve as a calibration template: {what}",
+        s.path.display()
+    ))
+}
+
+/// The raster, motion profile and time step (s) of a raster scenario; an error otherwise.
+fn raster_of(s: &Scenario) -> Result<(Raster, Profile, f64), Error> {
+    match &s.trajectory {
+        TrajectorySpec::Raster {
+            raster,
+            profile,
+            dt,
+        } => Ok((*raster, *profile, *dt)),
+        _ => Err(not_template(s, "the trajectory must be a raster")),
+    }
+}
+
+/// The (P)RRR+2RRR's guided leg and the sign of its guide's direction along x (paper eq. 10); an
+/// error without a guide or for a guide off the x axis.
+fn guide_of(sp: &Scenario) -> Result<(usize, i8), Error> {
+    let guide_leg = sp
+        .mechanism
+        .guided_legs()
+        .next()
+        .ok_or_else(|| not_template(sp, "the (P)RRR+2RRR needs a guide"))?;
+    let gdir = sp.mechanism.legs[guide_leg]
+        .guide
+        .as_ref()
+        .map(|g| g.direction)
+        .unwrap_or_else(|| Vector2::new(1.0, 0.0));
+    if gdir.y.abs() > 1e-9 {
+        return Err(not_template(
+            sp,
+            "the guide must run along ±x (paper eq. 10)",
+        ));
+    }
+    Ok((guide_leg, if gdir.x >= 0.0 { 1 } else { -1 }))
+}
+
+/// The continuous parameters as the scenarios write them: radii and rotation from the first leg
+/// (the legs are checked symmetric), raster centres, and the links' centres of mass (m, rad).
+fn default_params(m3: &Mechanism, m4: &Mechanism, raster3: &Raster, raster4: &Raster) -> Params {
+    let ang = |v: Vector2<f64>| v.y.atan2(v.x);
+    let mut d = [0.0; N_PARAMS];
+    d[ParamId::BaseRadius3.index()] = m3.legs[0].base.norm();
+    d[ParamId::PlatformRadius3.index()] = m3.legs[0].attach.norm();
+    d[ParamId::CentreX3.index()] = raster3.centre.x;
+    d[ParamId::CentreY3.index()] = raster3.centre.y;
+    d[ParamId::Rotation3.index()] = wrap(ang(m3.legs[0].base) - angles3()[0], 2.0 * PI / 3.0);
+    d[ParamId::BaseRadius4.index()] = m4.legs[0].base.norm();
+    d[ParamId::PlatformRadius4.index()] = m4.legs[0].attach.norm();
+    d[ParamId::CentreX4.index()] = raster4.centre.x;
+    d[ParamId::CentreY4.index()] = raster4.centre.y;
+    d[ParamId::Rotation4.index()] = wrap(ang(m4.legs[0].base) - angles4()[0], PI / 2.0);
+    d[ParamId::ProximalCom.index()] = m3.legs[0].proximal.com;
+    d[ParamId::DistalCom.index()] = m3.legs[0].distal.com;
+    Params(d)
+}
+
+/// Each leg's working mode as a sign (`+1` for [`Branch::Positive`]), for a mechanism with `N`
+/// legs (checked by the caller).
+fn modes<const N: usize>(m: &Mechanism) -> [i8; N] {
+    std::array::from_fn(|i| {
+        if m.legs[i].branch == Branch::Positive {
+            1
+        } else {
+            -1
+        }
+    })
+}
+
 impl Template {
     /// Builds the template from the bundled 3RRR, 4RRR and (P)RRR+2RRR scenarios. The 3RRR and
     /// 4RRR must be raster scenarios with 3 and 4 legs of identical links; the (P)RRR+2RRR must
     /// have exactly one guide.
     pub fn from_scenarios(s3: &Scenario, s4: &Scenario, sp: &Scenario) -> Result<Self, Error> {
-        let bad = |s: &Scenario, what: &str| {
-            Error::Invalid(format!(
-                "{}: cannot serve as a calibration template: {what}",
-                s.path.display()
-            ))
-        };
         if s3.mechanism.n_legs() != 3 || sp.mechanism.n_legs() != 3 {
-            return Err(bad(s3, "the 3RRR and (P)RRR+2RRR need 3 legs"));
+            return Err(not_template(s3, "the 3RRR and (P)RRR+2RRR need 3 legs"));
         }
         if s4.mechanism.n_legs() != 4 {
-            return Err(bad(s4, "the 4RRR needs 4 legs"));
+            return Err(not_template(s4, "the 4RRR needs 4 legs"));
         }
-        let (raster, profile, dt) = match &s3.trajectory {
-            TrajectorySpec::Raster {
-                raster,
-                profile,
-                dt,
-            } => (*raster, *profile, *dt),
-            _ => return Err(bad(s3, "the trajectory must be a raster")),
-        };
-        let (raster4, _, _) = match &s4.trajectory {
-            TrajectorySpec::Raster {
-                raster,
-                profile,
-                dt,
-            } => (*raster, *profile, *dt),
-            _ => return Err(bad(s4, "the trajectory must be a raster")),
-        };
+        let (raster, profile, dt) = raster_of(s3)?;
+        let (raster4, _, _) = raster_of(s4)?;
         check_symmetric(s3, &angles3())?;
         check_symmetric(s4, &angles4())?;
         let (links, refs) = paper_links(&s3.path)?;
+        let (guide_leg, guide_sign) = guide_of(sp)?;
         let m3 = &s3.mechanism;
-        let m4 = &s4.mechanism;
-        let guide_leg = sp
-            .mechanism
-            .guided_legs()
-            .next()
-            .ok_or_else(|| bad(sp, "the (P)RRR+2RRR needs a guide"))?;
-        let gdir = sp.mechanism.legs[guide_leg]
-            .guide
-            .as_ref()
-            .map(|g| g.direction)
-            .unwrap_or_else(|| Vector2::new(1.0, 0.0));
-        if gdir.y.abs() > 1e-9 {
-            return Err(bad(sp, "the guide must run along ±x (paper eq. 10)"));
-        }
-        let ang = |v: Vector2<f64>| v.y.atan2(v.x);
-        let mut d = [0.0; N_PARAMS];
-        d[ParamId::BaseRadius3.index()] = m3.legs[0].base.norm();
-        d[ParamId::PlatformRadius3.index()] = m3.legs[0].attach.norm();
-        d[ParamId::CentreX3.index()] = raster.centre.x;
-        d[ParamId::CentreY3.index()] = raster.centre.y;
-        d[ParamId::Rotation3.index()] = wrap(ang(m3.legs[0].base) - angles3()[0], 2.0 * PI / 3.0);
-        d[ParamId::BaseRadius4.index()] = m4.legs[0].base.norm();
-        d[ParamId::PlatformRadius4.index()] = m4.legs[0].attach.norm();
-        d[ParamId::CentreX4.index()] = raster4.centre.x;
-        d[ParamId::CentreY4.index()] = raster4.centre.y;
-        d[ParamId::Rotation4.index()] = wrap(ang(m4.legs[0].base) - angles4()[0], PI / 2.0);
-        d[ParamId::ProximalCom.index()] = m3.legs[0].proximal.com;
-        d[ParamId::DistalCom.index()] = m3.legs[0].distal.com;
-        let sign = |b: Branch| if b == Branch::Positive { 1i8 } else { -1 };
-        let mut modes3 = [1i8; 3];
-        for (i, m) in modes3.iter_mut().enumerate() {
-            *m = sign(m3.legs[i].branch);
-        }
-        let mut modes4 = [1i8; 4];
-        for (i, m) in modes4.iter_mut().enumerate() {
-            *m = sign(m4.legs[i].branch);
-        }
         Ok(Template {
             links,
             platform: m3.platform.clone(),
@@ -480,12 +498,12 @@ impl Template {
             raster,
             profile,
             dt,
-            defaults: Params(d),
+            defaults: default_params(m3, &s4.mechanism, &raster, &raster4),
             default_discrete: Discrete {
-                modes3,
-                modes4,
+                modes3: modes(m3),
+                modes4: modes(&s4.mechanism),
                 guide_leg,
-                guide_sign: if gdir.x >= 0.0 { 1 } else { -1 },
+                guide_sign,
                 inertia_ref: refs,
             },
             accounting: s3.accounting,
@@ -565,19 +583,13 @@ impl Template {
             .enumerate()
             .map(|(i, (&a, &s))| {
                 let u = Vector2::new((a + rot).cos(), (a + rot).sin());
-                Leg {
-                    base: u * rb,
-                    attach: u * rp,
-                    proximal: prox.clone(),
-                    distal: dist.clone(),
-                    branch: branch(s),
-                    actuated: true,
-                    guide: (m == Machine::Prrr2Rrr && i == d.guide_leg).then(|| Guide {
+                Leg::new(u * rb, u * rp, prox.clone(), dist.clone())
+                    .branch(branch(s))
+                    .guide((m == Machine::Prrr2Rrr && i == d.guide_leg).then(|| Guide {
                         direction: Vector2::new(f64::from(d.guide_sign), 0.0),
                         offset: delta.unwrap_or(0.0),
                         actuated: true,
-                    }),
-                }
+                    }))
             })
             .collect();
         Mechanism::new(m.name(), legs, self.platform.clone(), self.gravity)

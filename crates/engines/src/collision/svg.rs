@@ -70,7 +70,53 @@ pub fn draw(
     let mut data = Data::new(model);
     kinematics::position(model, &mut data, pose)?;
     let bodies = shapes::body_shapes(model, spec, &data);
-    // Bounding box of everything drawn.
+    let (lo, hi) = bounds(&data, spec, square);
+    let layers = layers_used(spec, n);
+    let legend_h = 0.025 * (2 + layers.len()) as f64;
+    let (w, h) = (hi.x - lo.x, hi.y - lo.y + legend_h);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="{} {} {} {}" width="{:.0}" height="{:.0}" font-family="sans-serif">"#,
+        mm(lo.x),
+        mm(-hi.y - legend_h),
+        mm(w),
+        mm(h),
+        800.0,
+        800.0 * h / w
+    );
+    let _ = writeln!(out, "<title>{}</title>", escape(title));
+    legend_svg(
+        &mut out,
+        Vector2::new(lo.x, -hi.y - legend_h),
+        title,
+        highlight,
+        &layers,
+    );
+    let _ = writeln!(out, r#"<g transform="scale(1,-1)">"#);
+    if let Some((a, b)) = square {
+        let _ = writeln!(
+            out,
+            r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#888" stroke-dasharray="4 3" stroke-width="0.8"/>"##,
+            mm(a.x),
+            mm(a.y),
+            mm(b.x - a.x),
+            mm(b.y - a.y)
+        );
+    }
+    bodies_svg(&mut out, &bodies, spec, n, highlight);
+    joints_svg(&mut out, &data, pose);
+    out.push_str("</g>\n</svg>\n");
+    Ok(out)
+}
+
+/// Lower-left and upper-right corners of everything drawn (every joint and the square), padded
+/// by the widest link, the platform margin and 20 mm (m).
+fn bounds(
+    data: &Data,
+    spec: &CollisionSpec,
+    square: Option<(Vector2<f64>, Vector2<f64>)>,
+) -> (Vector2<f64>, Vector2<f64>) {
     let mut lo = Vector2::new(f64::INFINITY, f64::INFINITY);
     let mut hi = -lo;
     let grow = spec.proximal_width.max(spec.distal_width) + spec.platform_margin;
@@ -85,29 +131,24 @@ pub fn draw(
         hi = hi.sup(&b);
     }
     let pad = grow + 0.02;
-    lo -= Vector2::new(pad, pad);
-    hi += Vector2::new(pad, pad);
-    let legend_h = 0.025 * (2 + layers_used(spec, n).len()) as f64;
-    let (w, h) = (hi.x - lo.x, hi.y - lo.y + legend_h);
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="{} {} {} {}" width="{:.0}" height="{:.0}" font-family="sans-serif">"#,
-        mm(lo.x),
-        mm(-hi.y - legend_h),
-        mm(w),
-        mm(h),
-        800.0,
-        800.0 * h / w
-    );
-    let _ = writeln!(out, "<title>{}</title>", escape(title));
-    // Legend (unflipped).
+    (lo - Vector2::new(pad, pad), hi + Vector2::new(pad, pad))
+}
+
+/// The legend (in unflipped SVG coordinates, from the top-left `corner`, m): the title, the
+/// highlighted pair and one line per layer in its colour.
+fn legend_svg(
+    out: &mut String,
+    corner: Vector2<f64>,
+    title: &str,
+    highlight: Option<Pair>,
+    layers: &[u32],
+) {
     let fs = mm(0.018);
-    let mut y = -hi.y - legend_h + 0.02;
+    let x = mm(corner.x + 0.005);
+    let mut y = corner.y + 0.02;
     let _ = writeln!(
         out,
-        r#"<text x="{}" y="{}" font-size="{fs}">{}</text>"#,
-        mm(lo.x + 0.005),
+        r#"<text x="{x}" y="{}" font-size="{fs}">{}</text>"#,
         mm(y),
         escape(title)
     );
@@ -115,34 +156,30 @@ pub fn draw(
     if let Some(p) = highlight {
         let _ = writeln!(
             out,
-            r#"<text x="{}" y="{}" font-size="{fs}" fill="{HIGHLIGHT}">colliding: {}</text>"#,
-            mm(lo.x + 0.005),
+            r#"<text x="{x}" y="{}" font-size="{fs}" fill="{HIGHLIGHT}">colliding: {}</text>"#,
             mm(y),
             escape(&p.to_string())
         );
     }
-    for l in layers_used(spec, n) {
+    for &l in layers {
         y += 0.025;
         let _ = writeln!(
             out,
-            r#"<text x="{}" y="{}" font-size="{fs}" fill="{}">layer {l}</text>"#,
-            mm(lo.x + 0.005),
+            r#"<text x="{x}" y="{}" font-size="{fs}" fill="{}">layer {l}</text>"#,
             mm(y),
             LAYER_COLOURS[l as usize % LAYER_COLOURS.len()]
         );
     }
-    let _ = writeln!(out, r#"<g transform="scale(1,-1)">"#);
-    if let Some((a, b)) = square {
-        let _ = writeln!(
-            out,
-            r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#888" stroke-dasharray="4 3" stroke-width="0.8"/>"##,
-            mm(a.x),
-            mm(a.y),
-            mm(b.x - a.x),
-            mm(b.y - a.y)
-        );
-    }
-    // Lower layers first, highlighted bodies last.
+}
+
+/// Every body's shape, lower layers first and the highlighted pair last (in [`HIGHLIGHT`]).
+fn bodies_svg(
+    out: &mut String,
+    bodies: &[Rounded],
+    spec: &CollisionSpec,
+    n: usize,
+    highlight: Option<Pair>,
+) {
     let hl = |b: Body| highlight.is_some_and(|p| p.a == b || p.b == b);
     let mut order: Vec<usize> = (0..=2 * n).collect();
     order.sort_by_key(|&k| {
@@ -156,13 +193,13 @@ pub fn draw(
         } else {
             LAYER_COLOURS[b.layer(spec) as usize % LAYER_COLOURS.len()]
         };
-        shape_svg(
-            &mut out,
-            &bodies[k],
-            colour,
-            if hl(b) { 0.85 } else { 0.55 },
-        );
+        shape_svg(out, &bodies[k], colour, if hl(b) { 0.85 } else { 0.55 });
     }
+}
+
+/// The joints: a black square at each base revolute, white circles at the elbows and platform
+/// revolutes, and a dot at the platform's reference point.
+fn joints_svg(out: &mut String, data: &Data, pose: &Vector3<f64>) {
     for st in &data.legs {
         let s = 0.008;
         let _ = writeln!(
@@ -190,8 +227,6 @@ pub fn draw(
         mm(pose.y),
         mm(0.002)
     );
-    out.push_str("</g>\n</svg>\n");
-    Ok(out)
 }
 
 fn layers_used(spec: &CollisionSpec, n: usize) -> Vec<u32> {

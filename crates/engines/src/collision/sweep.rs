@@ -7,9 +7,11 @@
 //! collected in order, so the result does not depend on the thread count.
 
 use super::engine::EngineBodies;
+use super::geometry::Rounded;
 use super::layers;
 use super::shapes::{self, Body, Pair};
 use nalgebra::{Vector2, Vector3};
+use parry2d_f64::math::Pose;
 use pkm_model::data::Data;
 use pkm_model::error::Error;
 use pkm_model::kinematics;
@@ -315,6 +317,8 @@ pub fn positions(scenario: &Scenario) -> Result<(Vec<Vector2<f64>>, usize), Erro
     Ok((out, n_grid))
 }
 
+/// What every orientation of the sweep shares: the model, the spec, parry's bodies, the counted
+/// pairs with their body indices, and the mask of pairs on one layer.
 struct Ctx<'a> {
     model: &'a Mechanism,
     spec: &'a CollisionSpec,
@@ -324,12 +328,40 @@ struct Ctx<'a> {
     same_layer: u128,
 }
 
+impl<'a> Ctx<'a> {
+    /// The shared context of `model` under `spec`; an error for more than 7 legs.
+    fn new(model: &'a Mechanism, spec: &'a CollisionSpec) -> Result<Self, Error> {
+        let n = model.n_legs();
+        let pairs = shapes::pairs(n)?;
+        let pair_index = pairs.iter().map(|p| (p.a.index(n), p.b.index(n))).collect();
+        let same_layer =
+            shapes::same_layer_mask(&pairs, n, &|k| Body::from_index(k, n).layer(spec));
+        Ok(Ctx {
+            model,
+            spec,
+            engine: EngineBodies::new(model, spec),
+            pairs,
+            pair_index,
+            same_layer,
+        })
+    }
+}
+
+/// Scratch space of one orientation: the model's workspace and the two shape/pose buffers.
+struct Scratch {
+    data: Data,
+    shapes: Vec<Rounded>,
+    poses: Vec<Pose>,
+}
+
+/// Every position at orientation `phi`: reachability, conditioning, and every pair's distance by
+/// both determinations, gathered in one [`PhiRow`].
 fn run_phi(ctx: &Ctx, positions: &[Vector2<f64>], phi: f64) -> Result<PhiRow, Error> {
-    let n = ctx.model.n_legs();
-    let spec = ctx.spec;
-    let mut data = Data::new(ctx.model);
-    let mut shapes_buf = Vec::new();
-    let mut poses_buf = Vec::new();
+    let mut scratch = Scratch {
+        data: Data::new(ctx.model),
+        shapes: Vec::new(),
+        poses: Vec::new(),
+    };
     let mut row = PhiRow {
         phi,
         poses: positions.len(),
@@ -343,99 +375,147 @@ fn run_phi(ctx: &Ctx, positions: &[Vector2<f64>], phi: f64) -> Result<PhiRow, Er
         first_overlap: Vec::new(),
         agreement: Agreement::default(),
     };
-    let ag = &mut row.agreement;
     for p in positions {
-        let pos = Vector3::new(p.x, p.y, phi);
-        match kinematics::position(ctx.model, &mut data, &pos) {
-            Ok(()) => {}
-            Err(Error::Unreachable { .. }) => {
-                row.unreachable += 1;
-                continue;
-            }
-            Err(e) => return Err(e),
-        }
-        let c = kinematics::conditioning(ctx.model, &data);
-        if c.leg < spec.min_leg_measure || c.parallel < spec.min_parallel_measure {
-            row.singular += 1;
-        }
-        row.min_leg = Some(row.min_leg.map_or(c.leg, |m| m.min(c.leg)));
-        row.min_parallel = Some(row.min_parallel.map_or(c.parallel, |m| m.min(c.parallel)));
-        shapes::fill_body_shapes(ctx.model, spec, &data, &mut shapes_buf);
-        ctx.engine.fill_poses(&data, &pos, &mut poses_buf);
-        let mut collides = false;
-        for (k, (&(a, b), pair)) in ctx.pair_index.iter().zip(&ctx.pairs).enumerate() {
-            let da = shapes_buf[a].distance(&shapes_buf[b]);
-            if !da.is_finite() {
-                return Err(Error::Invalid(format!(
-                    "collision: non-finite distance between {} and {} at (x = {}, y = {}, φ = {}°)",
-                    pair.a,
-                    pair.b,
-                    p.x,
-                    p.y,
-                    phi.to_degrees()
-                )));
-            }
-            ag.samples += 1;
-            let va = da <= 0.0;
-            let vp = ctx.engine.intersects(&poses_buf, a, b)?;
-            // parry's distance too where it matters: near contact.
-            let dp = if da.abs() <= spec.distance_window {
-                let d = ctx.engine.distance(&poses_buf, a, b)?;
-                ag.distance_samples += 1;
-                if !va && !vp {
-                    let e = (da - d).abs();
-                    if !(e <= ag.max_separated_error) {
-                        ag.max_separated_error = e;
-                        ag.worst_separated = Some(Disagreement {
-                            pose: pos,
-                            pair: *pair,
-                            analytic: da,
-                            parry: Some(d),
-                        });
-                    }
-                }
-                Some(d)
-            } else {
-                None
-            };
-            if va == vp {
-                ag.agree += 1;
-            } else if da.abs() <= spec.agreement_band {
-                ag.in_band += 1;
-            } else {
-                ag.failures += 1;
-                if ag.listed.len() < MAX_LISTED {
-                    ag.listed.push(Disagreement {
-                        pose: pos,
-                        pair: *pair,
-                        analytic: da,
-                        parry: dp,
-                    });
-                }
-            }
-            let bit = 1u128 << k;
-            if va {
-                if row.overlap_mask & bit == 0 {
-                    row.first_overlap.push((k, *p));
-                }
-                row.overlap_mask |= bit;
-            }
-            if ctx.same_layer & bit != 0 {
-                if va {
-                    collides = true;
-                }
-                if row.min_clearance.is_none_or(|(m, _, _)| da < m) {
-                    row.min_clearance = Some((da, *pair, *p));
-                }
-            }
-        }
-        if collides {
-            row.colliding += 1;
-        }
+        sample_position(ctx, &mut scratch, &mut row, *p)?;
     }
     row.first_overlap.sort_by_key(|&(k, _)| k);
-    debug_assert!(n > 0);
     Ok(row)
+}
+
+/// One position `p` at the row's orientation: solves the inverse kinematics (an unreachable pose
+/// is counted and skipped), records its conditioning, then samples every pair.
+fn sample_position(
+    ctx: &Ctx,
+    s: &mut Scratch,
+    row: &mut PhiRow,
+    p: Vector2<f64>,
+) -> Result<(), Error> {
+    let spec = ctx.spec;
+    let pos = Vector3::new(p.x, p.y, row.phi);
+    match kinematics::position(ctx.model, &mut s.data, &pos) {
+        Ok(()) => {}
+        Err(Error::Unreachable { .. }) => {
+            row.unreachable += 1;
+            return Ok(());
+        }
+        Err(e) => return Err(e),
+    }
+    let c = kinematics::conditioning(ctx.model, &s.data);
+    if c.leg < spec.min_leg_measure || c.parallel < spec.min_parallel_measure {
+        row.singular += 1;
+    }
+    row.min_leg = Some(row.min_leg.map_or(c.leg, |m| m.min(c.leg)));
+    row.min_parallel = Some(row.min_parallel.map_or(c.parallel, |m| m.min(c.parallel)));
+    shapes::fill_body_shapes(ctx.model, spec, &s.data, &mut s.shapes);
+    ctx.engine.fill_poses(&s.data, &pos, &mut s.poses);
+    let mut collides = false;
+    for (k, (&(a, b), pair)) in ctx.pair_index.iter().zip(&ctx.pairs).enumerate() {
+        let da = s.shapes[a].distance(&s.shapes[b]);
+        if !da.is_finite() {
+            return Err(Error::Invalid(format!(
+                "collision: non-finite distance between {} and {} at (x = {}, y = {}, φ = {}°)",
+                pair.a,
+                pair.b,
+                p.x,
+                p.y,
+                row.phi.to_degrees()
+            )));
+        }
+        let sample = PairSample {
+            k,
+            pair: *pair,
+            pos,
+            analytic: da,
+        };
+        compare_with_parry(ctx, &s.poses, (a, b), &sample, &mut row.agreement)?;
+        collides |= record_overlap(ctx, row, &sample);
+    }
+    if collides {
+        row.colliding += 1;
+    }
+    Ok(())
+}
+
+/// One (pose, pair) sample: the pair's index `k` (its mask bit), the pose `(x, y, φ)` and the
+/// analytic signed distance (m).
+struct PairSample {
+    k: usize,
+    pair: Pair,
+    pos: Vector3<f64>,
+    analytic: f64,
+}
+
+/// parry's verdict on the sample (its intersection test, and its distance near contact) against
+/// the analytic one, counted into `ag`: agreeing, within the band of contact, or a failure.
+fn compare_with_parry(
+    ctx: &Ctx,
+    poses: &[Pose],
+    (a, b): (usize, usize),
+    s: &PairSample,
+    ag: &mut Agreement,
+) -> Result<(), Error> {
+    let spec = ctx.spec;
+    let da = s.analytic;
+    ag.samples += 1;
+    let va = da <= 0.0;
+    let vp = ctx.engine.intersects(poses, a, b)?;
+    // parry's distance too where it matters: near contact.
+    let dp = if da.abs() <= spec.distance_window {
+        let d = ctx.engine.distance(poses, a, b)?;
+        ag.distance_samples += 1;
+        if !va && !vp {
+            let e = (da - d).abs();
+            if !(e <= ag.max_separated_error) {
+                ag.max_separated_error = e;
+                ag.worst_separated = Some(Disagreement {
+                    pose: s.pos,
+                    pair: s.pair,
+                    analytic: da,
+                    parry: Some(d),
+                });
+            }
+        }
+        Some(d)
+    } else {
+        None
+    };
+    if va == vp {
+        ag.agree += 1;
+    } else if da.abs() <= spec.agreement_band {
+        ag.in_band += 1;
+    } else {
+        ag.failures += 1;
+        if ag.listed.len() < MAX_LISTED {
+            ag.listed.push(Disagreement {
+                pose: s.pos,
+                pair: s.pair,
+                analytic: da,
+                parry: dp,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Records the sample's overlap in the row (mask bit, first overlapping position) and, for a pair
+/// on one layer, its clearance; returns whether the pair collides (overlaps on one layer).
+fn record_overlap(ctx: &Ctx, row: &mut PhiRow, s: &PairSample) -> bool {
+    let p = s.pos.xy();
+    let overlaps = s.analytic <= 0.0;
+    let bit = 1u128 << s.k;
+    if overlaps {
+        if row.overlap_mask & bit == 0 {
+            row.first_overlap.push((s.k, p));
+        }
+        row.overlap_mask |= bit;
+    }
+    if ctx.same_layer & bit == 0 {
+        return false;
+    }
+    if row.min_clearance.is_none_or(|(m, _, _)| s.analytic < m) {
+        row.min_clearance = Some((s.analytic, s.pair, p));
+    }
+    overlaps
 }
 
 fn runs(phis: &[f64], ok: impl Fn(usize) -> bool) -> Vec<PhiInterval> {
@@ -465,19 +545,7 @@ fn runs(phis: &[f64], ok: impl Fn(usize) -> bool) -> Vec<PhiInterval> {
 pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
     let model = &scenario.mechanism;
     let spec = &scenario.collision;
-    let n = model.n_legs();
-    let pairs = shapes::pairs(n)?;
-    let pair_index: Vec<(usize, usize)> =
-        pairs.iter().map(|p| (p.a.index(n), p.b.index(n))).collect();
-    let same_layer = shapes::same_layer_mask(&pairs, n, &|k| Body::from_index(k, n).layer(spec));
-    let ctx = Ctx {
-        model,
-        spec,
-        engine: EngineBodies::new(model, spec),
-        pairs: pairs.clone(),
-        pair_index: pair_index.clone(),
-        same_layer,
-    };
+    let ctx = Ctx::new(model, spec)?;
     let (positions, grid_positions) = positions(scenario)?;
     let phis = spec.phis();
     let rows: Vec<PhiRow> = phis
@@ -493,121 +561,19 @@ pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
     let feasible = runs(&phis, feasible_at);
     let collision_free = runs(&phis, |i| rows[i].colliding == 0);
 
-    let tol = 1e-9 * spec.phi_step;
-    let req_lo = phis.iter().position(|&p| p >= spec.requested_phi[0] - tol);
-    let req_hi = phis.iter().rposition(|&p| p <= spec.requested_phi[1] + tol);
-    let (i_lo, i_hi) = match (req_lo, req_hi) {
-        (Some(a), Some(b)) if a <= b => (a, b),
-        _ => {
-            return Err(Error::Scenario {
-                file: scenario.path.display().to_string(),
-                field: "collision.requested_phi_deg".into(),
-                reason: "holds no orientation of the sweep's grid".into(),
-            })
-        }
-    };
+    let (i_lo, i_hi) = requested_indices(scenario, &phis)?;
     let requested = PhiInterval {
         lo: phis[i_lo],
         hi: phis[i_hi],
     };
-    let interval = |(a, b): (usize, usize)| PhiInterval {
-        lo: phis[a],
-        hi: phis[b],
-    };
     let anchor_run = layers::run_around(phis.len(), i_lo, feasible_at);
-    let anchor_band = anchor_run.map(interval);
-    let band = anchor_run.filter(|&(_, b)| b >= i_hi).map(interval);
-
-    let same_pairs = |mask: u128| -> Vec<Pair> {
-        pairs
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| mask & same_layer & (1u128 << k) != 0)
-            .map(|(_, p)| *p)
-            .collect()
-    };
-    let side_limit = |i: Option<usize>| match i {
-        None => SideLimit {
-            phi: None,
-            unreachable: 0,
-            singular: 0,
-            pairs: Vec::new(),
-        },
-        Some(i) => SideLimit {
-            phi: Some(phis[i]),
-            unreachable: rows[i].unreachable,
-            singular: rows[i].singular,
-            pairs: same_pairs(rows[i].overlap_mask),
-        },
-    };
-    let (below, above) = match anchor_run {
-        Some((a, b)) => (a.checked_sub(1), Some(b + 1).filter(|&j| j < phis.len())),
-        None => (Some(i_lo), Some(i_lo)),
-    };
-    let limits = [side_limit(below), side_limit(above)];
-
-    let mut limiting = Vec::new();
-    let down: Vec<usize> = (0..=i_lo).rev().collect();
-    let up: Vec<usize> = (i_lo..phis.len()).collect();
-    for (side, order) in [(-1i8, down), (1i8, up)] {
-        if let Some(&i) = order
-            .iter()
-            .find(|&&i| rows[i].overlap_mask & same_layer != 0)
-        {
-            for &(k, p) in &rows[i].first_overlap {
-                if same_layer & (1u128 << k) != 0 {
-                    limiting.push(PairLimit {
-                        pair: pairs[k],
-                        side,
-                        pose: Vector3::new(p.x, p.y, phis[i]),
-                    });
-                }
-            }
-        }
-    }
-
-    let n_bodies = 2 * n + 1;
-    let conflicts_mask = rows[i_lo..=i_hi]
-        .iter()
-        .fold(0u128, |m, r| m | r.overlap_mask);
-    let (k_min, assign) = layers::fewest_layers(n_bodies, &pair_index, conflicts_mask);
-    let masks: Vec<u128> = rows.iter().map(|r| r.overlap_mask).collect();
-    let best = (1..=spec.max_layers)
-        .map(|k| {
-            match layers::best_range(
-                n_bodies,
-                &pair_index,
-                &masks,
-                &kin_ok,
-                i_lo,
-                k,
-                MAX_ASSIGNMENTS,
-            ) {
-                None => BestRange {
-                    k,
-                    assignment: None,
-                    band: None,
-                },
-                Some((l, used, run)) => BestRange {
-                    k,
-                    assignment: Some(LayerAssignment::from_bodies(n, &l, used)),
-                    band: run.map(interval),
-                },
-            }
-        })
-        .collect();
-    let layer_result = LayerResult {
-        requested,
-        kinematically_feasible: kin_ok[i_lo..=i_hi].iter().all(|&b| b),
-        conflicts: pairs
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| conflicts_mask & (1u128 << k) != 0)
-            .map(|(_, p)| *p)
-            .collect(),
-        fewest: LayerAssignment::from_bodies(n, &assign, k_min),
-        best,
-    };
+    let anchor_band = anchor_run.map(|r| interval(&phis, r));
+    let band = anchor_run
+        .filter(|&(_, b)| b >= i_hi)
+        .map(|r| interval(&phis, r));
+    let limits = side_limits(&ctx, &rows, &phis, anchor_run, i_lo);
+    let limiting = limiting_pairs(&ctx, &rows, &phis, i_lo);
+    let layer_result = layer_result(&ctx, &rows, &kin_ok, &phis, (i_lo, i_hi));
 
     let mut agreement = Agreement::default();
     for r in &rows {
@@ -621,7 +587,7 @@ pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
         mechanism: model.clone(),
         positions,
         grid_positions,
-        pairs,
+        pairs: ctx.pairs,
         rows,
         feasible,
         collision_free,
@@ -633,4 +599,152 @@ pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
         layers: layer_result,
         agreement,
     })
+}
+
+/// The orientations `phis[a] … phis[b]` as an interval.
+fn interval(phis: &[f64], (a, b): (usize, usize)) -> PhiInterval {
+    PhiInterval {
+        lo: phis[a],
+        hi: phis[b],
+    }
+}
+
+/// Indices of the first and last orientations of the sweep inside the requested range (to 1e-9
+/// of a step); an error when the range holds none.
+fn requested_indices(scenario: &Scenario, phis: &[f64]) -> Result<(usize, usize), Error> {
+    let spec = &scenario.collision;
+    let tol = 1e-9 * spec.phi_step;
+    let req_lo = phis.iter().position(|&p| p >= spec.requested_phi[0] - tol);
+    let req_hi = phis.iter().rposition(|&p| p <= spec.requested_phi[1] + tol);
+    match (req_lo, req_hi) {
+        (Some(a), Some(b)) if a <= b => Ok((a, b)),
+        _ => Err(Error::Scenario {
+            file: scenario.path.display().to_string(),
+            field: "collision.requested_phi_deg".into(),
+            reason: "holds no orientation of the sweep's grid".into(),
+        }),
+    }
+}
+
+/// The same-layer pairs among the mask's bits, in pair order.
+fn same_layer_pairs(ctx: &Ctx, mask: u128) -> Vec<Pair> {
+    ctx.pairs
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| mask & ctx.same_layer & (1u128 << k) != 0)
+        .map(|(_, p)| *p)
+        .collect()
+}
+
+/// What ends the anchor's feasible run below and above: the first orientation beyond it on each
+/// side, with its unreachable and singular counts and its colliding same-layer pairs (the anchor
+/// itself on both sides when it is infeasible).
+fn side_limits(
+    ctx: &Ctx,
+    rows: &[PhiRow],
+    phis: &[f64],
+    anchor_run: Option<(usize, usize)>,
+    i_lo: usize,
+) -> [SideLimit; 2] {
+    let side_limit = |i: Option<usize>| match i {
+        None => SideLimit {
+            phi: None,
+            unreachable: 0,
+            singular: 0,
+            pairs: Vec::new(),
+        },
+        Some(i) => SideLimit {
+            phi: Some(phis[i]),
+            unreachable: rows[i].unreachable,
+            singular: rows[i].singular,
+            pairs: same_layer_pairs(ctx, rows[i].overlap_mask),
+        },
+    };
+    let (below, above) = match anchor_run {
+        Some((a, b)) => (a.checked_sub(1), Some(b + 1).filter(|&j| j < phis.len())),
+        None => (Some(i_lo), Some(i_lo)),
+    };
+    [side_limit(below), side_limit(above)]
+}
+
+/// Going outward from the anchor `i_lo` on each side, the first orientation where a same-layer
+/// pair overlaps, and each such pair with its first overlapping pose there.
+fn limiting_pairs(ctx: &Ctx, rows: &[PhiRow], phis: &[f64], i_lo: usize) -> Vec<PairLimit> {
+    let mut limiting = Vec::new();
+    let down: Vec<usize> = (0..=i_lo).rev().collect();
+    let up: Vec<usize> = (i_lo..phis.len()).collect();
+    for (side, order) in [(-1i8, down), (1i8, up)] {
+        let Some(&i) = order
+            .iter()
+            .find(|&&i| rows[i].overlap_mask & ctx.same_layer != 0)
+        else {
+            continue;
+        };
+        for &(k, p) in &rows[i].first_overlap {
+            if ctx.same_layer & (1u128 << k) != 0 {
+                limiting.push(PairLimit {
+                    pair: ctx.pairs[k],
+                    side,
+                    pose: Vector3::new(p.x, p.y, phis[i]),
+                });
+            }
+        }
+    }
+    limiting
+}
+
+/// The layer results over the requested range `(i_lo, i_hi)`: the pairs overlapping in it, the
+/// fewest layers separating them, and the best band around the anchor with `k = 1 … max_layers`
+/// layers.
+fn layer_result(
+    ctx: &Ctx,
+    rows: &[PhiRow],
+    kin_ok: &[bool],
+    phis: &[f64],
+    (i_lo, i_hi): (usize, usize),
+) -> LayerResult {
+    let n = ctx.model.n_legs();
+    let n_bodies = 2 * n + 1;
+    let conflicts_mask = rows[i_lo..=i_hi]
+        .iter()
+        .fold(0u128, |m, r| m | r.overlap_mask);
+    let (k_min, assign) = layers::fewest_layers(n_bodies, &ctx.pair_index, conflicts_mask);
+    let masks: Vec<u128> = rows.iter().map(|r| r.overlap_mask).collect();
+    let best = (1..=ctx.spec.max_layers)
+        .map(|k| {
+            match layers::best_range(
+                n_bodies,
+                &ctx.pair_index,
+                &masks,
+                kin_ok,
+                i_lo,
+                k,
+                MAX_ASSIGNMENTS,
+            ) {
+                None => BestRange {
+                    k,
+                    assignment: None,
+                    band: None,
+                },
+                Some((l, used, run)) => BestRange {
+                    k,
+                    assignment: Some(LayerAssignment::from_bodies(n, &l, used)),
+                    band: run.map(|r| interval(phis, r)),
+                },
+            }
+        })
+        .collect();
+    LayerResult {
+        requested: interval(phis, (i_lo, i_hi)),
+        kinematically_feasible: kin_ok[i_lo..=i_hi].iter().all(|&b| b),
+        conflicts: ctx
+            .pairs
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| conflicts_mask & (1u128 << k) != 0)
+            .map(|(_, p)| *p)
+            .collect(),
+        fewest: LayerAssignment::from_bodies(n, &assign, k_min),
+        best,
+    }
 }
