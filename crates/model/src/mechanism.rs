@@ -357,3 +357,71 @@ impl Mechanism {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn link() -> Link {
+        Link {
+            length: 0.4,
+            mass: 1.0,
+            com: 0.2,
+            inertia: 0.01,
+        }
+    }
+
+    fn build(legs: Vec<Leg>) -> Result<Mechanism, Error> {
+        let platform = Platform {
+            mass: 1.0,
+            inertia: 0.01,
+            com: Vector2::zeros(),
+        };
+        Mechanism::new("test", legs, platform, Vector2::zeros())
+    }
+
+    fn field(e: Error) -> String {
+        match e {
+            Error::Model { field, .. } => field,
+            other => panic!("not a model error: {other}"),
+        }
+    }
+
+    /// A leg built by `Leg::new` is actuated, unguided and in the positive mode; its builder
+    /// values are checked when it joins a mechanism, each refusal naming the leg's field.
+    #[test]
+    fn built_legs_are_checked_by_the_mechanism() {
+        let leg = |x: f64| {
+            Leg::new(
+                Vector2::new(x, -0.3),
+                Vector2::new(0.1, 0.0),
+                link(),
+                link(),
+            )
+        };
+        let legs = vec![leg(-0.3), leg(0.3), leg(0.0)];
+        assert!(legs
+            .iter()
+            .all(|l| l.actuated && l.guide.is_none() && l.branch == Branch::Positive));
+        let m = build(legs.clone()).expect("a valid 3RRR");
+        assert_eq!(m.actuated_legs().count(), 3);
+
+        let mut passive = legs.clone();
+        passive[2] = passive[2].clone().actuated(false);
+        assert_eq!(field(build(passive).unwrap_err()), "legs[].actuated");
+
+        let mut guided = legs.clone();
+        guided[1] = guided[1].clone().guide(Some(Guide {
+            direction: Vector2::new(2.0, 0.0),
+            offset: 0.0,
+            actuated: false,
+        }));
+        assert_eq!(field(build(guided).unwrap_err()), "legs[1].guide.direction");
+
+        let mut heavy = legs;
+        let mut bad = link();
+        bad.mass = f64::NAN;
+        heavy[0] = Leg::new(heavy[0].base, heavy[0].attach, bad, link()).branch(Branch::Negative);
+        assert_eq!(field(build(heavy).unwrap_err()), "legs[0].proximal.mass");
+    }
+}
