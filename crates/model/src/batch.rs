@@ -564,18 +564,6 @@ impl<L: Pack> Scratch<L> {
     }
 }
 
-/// One pass of the kernel over a trajectory: what it reads (the lane constants, the model and
-/// the trajectory, for the scalar re-run) and its working state (pack scratch, pack outputs,
-/// running extremes).
-struct Pass<'a, L> {
-    ctx: &'a Context<L>,
-    model: &'a Mechanism,
-    traj: &'a Trajectory,
-    scratch: Scratch<L>,
-    out: PackOut,
-    ext: Extremes<L>,
-}
-
 /// All segments, pack by pack; the generic body of every instruction set's kernel.
 #[inline(always)]
 fn run<L: Pack>(
@@ -590,14 +578,10 @@ where
 {
     let ctx = &ctx.splat::<L>();
     let n = ctx.legs.len();
-    let mut pass = Pass {
-        ctx,
-        model,
-        traj,
-        scratch: Scratch::new(n),
-        out: PackOut::default(),
-        ext: Extremes::new(n),
-    };
+    let mut ext = Extremes::new(n);
+    let mut scratch = Scratch::new(n);
+    let mut out = PackOut::default();
+    let last = traj.n_samples() - 1;
     let n_seg = traj.segments.len();
     let mut first = 0;
     for (k, seg) in traj.segments.iter().enumerate() {
@@ -607,68 +591,48 @@ where
         } else {
             seg.steps
         };
-        run_segment(&mut pass, data, acc, seg, first, count)?;
-        first += seg.steps;
-    }
-    pass.ext.reduce_into(acc);
-    Ok(())
-}
-
-/// The `count` samples of one segment whose first sample is the trajectory's sample `first`,
-/// pack by pack, added to the totals; a pack with a failed lane is re-run on the scalar path.
-#[inline(always)]
-fn run_segment<L: Pack>(
-    pass: &mut Pass<L>,
-    data: &mut Data,
-    acc: &mut Totals,
-    seg: &Segment,
-    first: usize,
-    count: usize,
-) -> Result<(), Error>
-where
-    f64: Scalar<L>,
-{
-    let (ctx, traj) = (pass.ctx, pass.traj);
-    let last = traj.n_samples() - 1;
-    let geo = SegmentPack::new(seg);
-    let constant_phi = geo.dphi == 0.0;
-    if constant_phi {
-        // φ is the same at every sample: the scalar path's rotation of the first sample.
-        let (c, s) = data.rotation_for(geo.phi(0.0));
-        pass.scratch.set_rotation(ctx, (L::splat(c), L::splat(s)));
-    }
-    let mut j0 = 0;
-    while j0 < count {
-        let valid = (count - j0).min(LANES);
-        // Lanes past the segment's end repeat its last sample (computed, never summed);
-        // `u = j / steps` as the trajectory's sampler computes it, one division per pack.
-        let j = L::from_array(std::array::from_fn(|l| (j0 + l.min(valid - 1)) as f64));
-        let u = (j / L::splat(seg.steps as f64)).to_array();
-        let prof: [(f64, f64, f64); LANES] = std::array::from_fn(|l| traj.profile.eval(u[l]));
-        if !constant_phi {
-            let rot = geo.rotations(data, &prof, valid);
-            pass.scratch.set_rotation(ctx, rot);
+        let geo = SegmentPack::new(seg);
+        let constant_phi = geo.dphi == 0.0;
+        if constant_phi {
+            // φ is the same at every sample: the scalar path's rotation of the first sample.
+            let (c, s) = data.rotation_for(geo.phi(0.0));
+            scratch.set_rotation(ctx, (L::splat(c), L::splat(s)));
         }
-        let mo = geo.motion::<L>(&prof);
-        let ok = pack(ctx, &mut pass.scratch, &mut pass.out, &mut pass.ext, &mo);
-        let index0 = first + j0;
-        if L::all(ok) {
-            if index0 > 0 && index0 + valid <= last {
-                // Interior samples: the full step as weight.
-                for l in 0..valid {
-                    acc.add_sums(traj.dt, &pass.out, &pass.scratch.out, l);
+        let mut j0 = 0;
+        while j0 < count {
+            let valid = (count - j0).min(LANES);
+            // Lanes past the segment's end repeat its last sample (computed, never summed);
+            // `u = j / steps` as the trajectory's sampler computes it, one division per pack.
+            let j = L::from_array(std::array::from_fn(|l| (j0 + l.min(valid - 1)) as f64));
+            let u = (j / L::splat(seg.steps as f64)).to_array();
+            let prof: [(f64, f64, f64); LANES] = std::array::from_fn(|l| traj.profile.eval(u[l]));
+            if !constant_phi {
+                let rot = geo.rotations(data, &prof, valid);
+                scratch.set_rotation(ctx, rot);
+            }
+            let mo = geo.motion::<L>(&prof);
+            let ok = pack(ctx, &mut scratch, &mut out, &mut ext, &mo);
+            let index0 = first + j0;
+            if L::all(ok) {
+                if index0 > 0 && index0 + valid <= last {
+                    // Interior samples: the full step as weight.
+                    for l in 0..valid {
+                        acc.add_sums(traj.dt, &out, &scratch.out, l);
+                    }
+                } else {
+                    for l in 0..valid {
+                        let w = weight(index0 + l, last, traj.dt);
+                        acc.add_sums(w, &out, &scratch.out, l);
+                    }
                 }
             } else {
-                for l in 0..valid {
-                    let w = weight(index0 + l, last, traj.dt);
-                    acc.add_sums(w, &pass.out, &pass.scratch.out, l);
-                }
+                rerun_scalar(model, traj, data, acc, index0, valid)?;
             }
-        } else {
-            rerun_scalar(pass.model, traj, data, acc, index0, valid)?;
+            j0 += valid;
         }
-        j0 += valid;
+        first += seg.steps;
     }
+    ext.reduce_into(acc);
     Ok(())
 }
 
