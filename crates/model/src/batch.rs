@@ -531,6 +531,28 @@ fn rotate<L: Pack>((c, s): (L, L), (x, y): (L, L)) -> (L, L) {
 }
 
 impl<L: Pack> Scratch<L> {
+    /// Zeroed scratch for `n` legs.
+    fn new(n: usize) -> Self {
+        let zero = L::splat(0.0);
+        let mid0 = LegMid {
+            j: [zero; 3],
+            theta_dot: zero,
+            e_theta: [zero; 2],
+            e_beta: [zero; 2],
+            sin_bt: zero,
+            force: [zero; 2],
+            gen_theta: zero,
+            gen_beta: zero,
+            guide: zero,
+        };
+        Scratch {
+            mid: vec![mid0; n],
+            out: vec![LegOut::default(); n],
+            r: vec![(zero, zero); n],
+            rg: (zero, zero),
+        }
+    }
+
     /// The rotated platform vectors for rotation `rot`: once per segment at constant φ,
     /// once per pack otherwise.
     #[inline(always)]
@@ -555,26 +577,9 @@ where
     f64: Scalar<L>,
 {
     let ctx = &ctx.splat::<L>();
-    let zero = L::splat(0.0);
     let n = ctx.legs.len();
-    let mid0 = LegMid {
-        j: [zero; 3],
-        theta_dot: zero,
-        e_theta: [zero; 2],
-        e_beta: [zero; 2],
-        sin_bt: zero,
-        force: [zero; 2],
-        gen_theta: zero,
-        gen_beta: zero,
-        guide: zero,
-    };
     let mut ext = Extremes::new(n);
-    let mut scratch = Scratch {
-        mid: vec![mid0; n],
-        out: vec![LegOut::default(); n],
-        r: vec![(zero, zero); n],
-        rg: (zero, zero),
-    };
+    let mut scratch = Scratch::new(n);
     let mut out = PackOut::default();
     let last = traj.n_samples() - 1;
     let n_seg = traj.segments.len();

@@ -89,7 +89,12 @@ pub struct Guide {
 }
 
 /// One RRR leg.
+///
+/// Built with [`Leg::new`] and its builder methods ([`Leg::branch`], [`Leg::actuated`],
+/// [`Leg::guide`]); its values are checked when the leg joins a [`Mechanism`] (see
+/// [`Mechanism::new`]).
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Leg {
     /// Base joint position `A_i⁰` in the base frame at zero guide offset (m).
     pub base: Vector2<f64>,
@@ -109,6 +114,43 @@ pub struct Leg {
 }
 
 impl Leg {
+    /// An actuated leg without a guide, in the [`Branch::Positive`] working mode: base joint
+    /// `A_i⁰` and platform joint `B̄_i` (m, as documented on the fields), proximal and distal
+    /// links.
+    #[must_use]
+    pub fn new(base: Vector2<f64>, attach: Vector2<f64>, proximal: Link, distal: Link) -> Self {
+        Leg {
+            base,
+            attach,
+            proximal,
+            distal,
+            branch: Branch::Positive,
+            actuated: true,
+            guide: None,
+        }
+    }
+
+    /// The leg in working mode `branch` (eq. 5's sign).
+    #[must_use]
+    pub fn branch(mut self, branch: Branch) -> Self {
+        self.branch = branch;
+        self
+    }
+
+    /// The leg with its base revolute actuated (`true`) or passive (`false`).
+    #[must_use]
+    pub fn actuated(mut self, actuated: bool) -> Self {
+        self.actuated = actuated;
+        self
+    }
+
+    /// The leg with its base revolute on `guide` (`None`: on the ground).
+    #[must_use]
+    pub fn guide(mut self, guide: Option<Guide>) -> Self {
+        self.guide = guide;
+        self
+    }
+
     /// Base joint position `A_i = A_i⁰ + δ_i u_i` (eq. 10) for the guide's current offset.
     pub fn base_point(&self) -> Vector2<f64> {
         match &self.guide {
@@ -130,7 +172,11 @@ pub struct Platform {
 }
 
 /// A validated planar parallel manipulator: legs, platform and gravity.
+///
+/// Built only by [`Mechanism::new`] (or derived from one, e.g. by
+/// [`Mechanism::with_guide_offsets`]), which checks it; the fields stay readable.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Mechanism {
     /// Human-readable name (the scenario's `name`).
     pub name: String,
@@ -309,5 +355,73 @@ impl Mechanism {
                 .sum::<f64>()
                 / self.legs.len() as f64
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn link() -> Link {
+        Link {
+            length: 0.4,
+            mass: 1.0,
+            com: 0.2,
+            inertia: 0.01,
+        }
+    }
+
+    fn build(legs: Vec<Leg>) -> Result<Mechanism, Error> {
+        let platform = Platform {
+            mass: 1.0,
+            inertia: 0.01,
+            com: Vector2::zeros(),
+        };
+        Mechanism::new("test", legs, platform, Vector2::zeros())
+    }
+
+    fn field(e: Error) -> String {
+        match e {
+            Error::Model { field, .. } => field,
+            other => panic!("not a model error: {other}"),
+        }
+    }
+
+    /// A leg built by `Leg::new` is actuated, unguided and in the positive mode; its builder
+    /// values are checked when it joins a mechanism, each refusal naming the leg's field.
+    #[test]
+    fn built_legs_are_checked_by_the_mechanism() {
+        let leg = |x: f64| {
+            Leg::new(
+                Vector2::new(x, -0.3),
+                Vector2::new(0.1, 0.0),
+                link(),
+                link(),
+            )
+        };
+        let legs = vec![leg(-0.3), leg(0.3), leg(0.0)];
+        assert!(legs
+            .iter()
+            .all(|l| l.actuated && l.guide.is_none() && l.branch == Branch::Positive));
+        let m = build(legs.clone()).expect("a valid 3RRR");
+        assert_eq!(m.actuated_legs().count(), 3);
+
+        let mut passive = legs.clone();
+        passive[2] = passive[2].clone().actuated(false);
+        assert_eq!(field(build(passive).unwrap_err()), "legs[].actuated");
+
+        let mut guided = legs.clone();
+        guided[1] = guided[1].clone().guide(Some(Guide {
+            direction: Vector2::new(2.0, 0.0),
+            offset: 0.0,
+            actuated: false,
+        }));
+        assert_eq!(field(build(guided).unwrap_err()), "legs[1].guide.direction");
+
+        let mut heavy = legs;
+        let mut bad = link();
+        bad.mass = f64::NAN;
+        heavy[0] = Leg::new(heavy[0].base, heavy[0].attach, bad, link()).branch(Branch::Negative);
+        assert_eq!(field(build(heavy).unwrap_err()), "legs[0].proximal.mass");
     }
 }
