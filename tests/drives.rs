@@ -52,6 +52,7 @@ fn static_hold_copper_loss_by_hand() {
         coulomb_friction: 0.2,
         amplifier_efficiency: 0.8,
         rated_torque: None,
+        rotor_inertia: 0.0,
     };
     let a = drives::actuator_power(&d, 3.0, 0.0);
     assert!((a.current - 2.0 / 3.0).abs() < 1e-15);
@@ -438,6 +439,13 @@ fn scenario_drives_section_parses_and_defaults_to_none() {
             section.replace("0.45", "-0.45"),
             "drives.actuators[0].torque_constant",
         ),
+        (
+            section.replace(
+                "rated_torque = 6.0",
+                "rated_torque = 6.0\nrotor_inertia = -3e-5",
+            ),
+            "drives.actuators[0].rotor_inertia",
+        ),
     ];
     for (text, field) in bad {
         let e = Scenario::from_toml(&(base.clone() + &text), &path)
@@ -448,4 +456,122 @@ fn scenario_drives_section_parses_and_defaults_to_none() {
             "{field}: {e}"
         );
     }
+}
+
+/// Rotors of inertia `j` (kg·m²) on gears of ratio `n`, otherwise ideal, on every actuator.
+fn rotors(model: &Mechanism, n: f64, j: f64) -> Drives {
+    let d = Drive {
+        gear_ratio: n,
+        rotor_inertia: j,
+        ..Drive::ideal()
+    };
+    uniform(model, d, Regeneration::SharedBus, Split::MinimumNorm)
+}
+
+#[test]
+fn reflected_rotor_inertia_adds_n_squared_j_theta_ddot() {
+    // N = 12, J = 2.5e-5 kg·m²: each joint sees an extra N² J = 3.6e-3 kg·m² turning with its
+    // proximal link, so a non-redundant machine needs exactly N² J θ̈_i more at joint i.
+    let (n, j): (f64, f64) = (12.0, 2.5e-5);
+    let reflected = n * n * j;
+    assert!((reflected - 3.6e-3).abs() < 1e-15);
+    let mut checked = 0;
+    for name in ["3rrr", "prrr_2rrr", "4rrr"] {
+        let sc = bundled(name);
+        let bare = with_gravity(&sc.mechanism, 9.81);
+        let drv = rotors(&bare, n, j);
+        let heavy = drives::reflect_rotors(&bare, &drv);
+        for (a, b) in bare.legs.iter().zip(&heavy.legs) {
+            let want = if a.actuated { reflected } else { 0.0 };
+            assert!((b.proximal.inertia - a.proximal.inertia - want).abs() < 1e-15);
+            assert_eq!(
+                (a.proximal.mass, a.proximal.com),
+                (b.proximal.mass, b.proximal.com)
+            );
+        }
+        let traj = sc.trajectory.build().unwrap();
+        let (mut d0, mut d1) = (Data::new(&bare), Data::new(&heavy));
+        let mut accel = 0.0_f64;
+        for i in (0..traj.n_samples()).step_by(613) {
+            let m = traj.sample(i).motion;
+            dynamics::inverse_dynamics(&bare, &mut d0, &m).unwrap();
+            dynamics::inverse_dynamics(&heavy, &mut d1, &m).unwrap();
+            let extra: Vec<f64> = bare
+                .legs
+                .iter()
+                .zip(&d0.legs)
+                .map(|(l, st)| {
+                    if l.actuated {
+                        reflected * st.theta_ddot
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let scale = d0.tau.iter().map(|t| t.abs()).fold(1e-3, f64::max);
+            let diff: Vec<f64> = d1.tau.iter().zip(&d0.tau).map(|(a, b)| a - b).collect();
+            if bare.actuated_legs().count() == 3 {
+                for (k, (dt, e)) in diff.iter().zip(&extra).enumerate() {
+                    assert!(
+                        (dt - e).abs() < 1e-12 * scale,
+                        "{name} sample {i} leg {k}: Δτ {dt} vs N²Jθ̈ {e}"
+                    );
+                }
+            } else {
+                // Redundant: the extra generalised force N²Jθ̈ is shared by the minimum-norm
+                // split: Δτ produces the same platform wrench and has no null-space part.
+                let w_diff = dynamics::platform_wrench(&bare, &d0, &diff);
+                let w_extra = dynamics::platform_wrench(&bare, &d0, &extra);
+                assert!(
+                    (w_diff - w_extra).norm() < 1e-12 * scale,
+                    "{name} sample {i}"
+                );
+                let null = dynamics::torque_null_space(&bare, &d0);
+                let along: f64 = diff.iter().enumerate().map(|(k, t)| t * null[(k, 0)]).sum();
+                assert!(along.abs() < 1e-12 * scale, "{name} sample {i}: {along}");
+            }
+            accel = accel.max(extra.iter().map(|e| e.abs()).fold(0.0, f64::max));
+            checked += 1;
+        }
+        assert!(accel > 1e-4, "{name}: the joints accelerate ({accel} N·m)");
+    }
+    assert!(checked > 30, "{checked} samples");
+}
+
+#[test]
+fn rotor_inertia_in_a_scenario_reaches_lagrange_and_the_energy() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let path = root.join("tests/data/small_4rrr.toml");
+    let base = std::fs::read_to_string(&path).unwrap();
+    let section = "\n[drives]\nregeneration = \"shared_bus\"\n[drives.motor]\ngear_ratio = 10.0\n\
+        torque_constant = 0.45\nresistance = 4.8\nrotor_inertia = 3e-5\n";
+    let sc = Scenario::from_toml(&(base.clone() + section), &path).unwrap();
+    let bare = Scenario::from_toml(&base, &path).unwrap();
+    for (a, b) in bare.mechanism.legs.iter().zip(&sc.mechanism.legs) {
+        assert!((b.proximal.inertia - a.proximal.inertia - 100.0 * 3e-5).abs() < 1e-15);
+    }
+    // Attaching the same drive set to the bare scenario gives the same scenario.
+    let attached = drive_file::attach(&bare, sc.drives.clone().unwrap()).unwrap();
+    assert_eq!(attached.mechanism, sc.mechanism);
+    let err = drive_file::attach(&sc, sc.drives.clone().unwrap()).unwrap_err();
+    assert!(err.to_string().contains("own drives"), "{err}");
+
+    // The independent Lagrange formulation sees the rotors through the same mechanism.
+    let cell = pkm_harness::sweep::cells(&sc)[0].clone();
+    let (e, _) = pkm_harness::agreement::reference::torque_error(&sc, &cell).unwrap();
+    assert!(e <= 1e-9, "Lagrange with rotors: {e}");
+
+    // The sweep carries the electrical accounting; its mechanical part includes the rotors'
+    // kinetic energy, which vanishes at rest: net work ≈ 0 on the horizontal rest-to-rest path.
+    let r = pkm_harness::sweep::run_cell(&sc, &cell).unwrap();
+    let el = r.electrical.expect("drives given");
+    let r0 = pkm_harness::sweep::run_cell(&bare, &cell).unwrap();
+    assert!(r0.electrical.is_none());
+    let net = Accounting::Net.index();
+    assert!(r.totals.energy[net].abs() < 1e-6 * r.totals.energy[Accounting::Absolute.index()]);
+    assert_ne!(
+        r.totals.peak_torque, r0.totals.peak_torque,
+        "the rotors are seen"
+    );
+    assert!((el.parts.mechanical - r.totals.energy[net]).abs() < 1e-9);
 }

@@ -487,6 +487,7 @@ fn fake_results(t: &EnergyTable, scale: [f64; 4]) -> Vec<CellResult> {
                 min_parallel_measure: 1.0,
                 samples: 1,
             },
+            electrical: None,
         })
         .collect()
 }

@@ -19,8 +19,17 @@
 //!
 //! At every sample `supply = Σ(τω + p_f + p_g + p_cu + p_a) + p_r` exactly (up to round-off).
 //! Energies integrate the powers with the trapezoid rule over the uniform samples, as
-//! [`crate::energy`] does. Rotor inertia is not modelled. Actuated guides are held fixed
-//! (zero velocity, as in [`crate::energy::actuator_powers`]): they carry no drive here.
+//! [`crate::energy`] does. Actuated guides are held fixed (zero velocity, as in
+//! [`crate::energy::actuator_powers`]): they carry no drive here.
+//!
+//! A motor's rotor (and the gear's input stage) of inertia `J` at the motor shaft turns at
+//! `N θ̇` when the joint turns at `θ̇` (the base does not rotate; a guide only translates it), so
+//! its kinetic energy `½ J N² θ̇²` is that of an inertia `N² J` turning with the proximal link
+//! about its base joint. [`reflect_rotors`] adds `N² J` to each actuated proximal link's
+//! inertia: the one effective mechanism the analytic model, the Lagrange cross-check and the
+//! Rapier model all use (a scenario with `[drives]` stores it). The rotor's inertial torque is
+//! then part of the joint torque `τ` and passes through the gear efficiency with the rest (a
+//! rotor sits before the gear, so this slightly overstates the gear loss on it).
 //!
 //! With `R = 0`, ideal gears and amplifiers and no friction the supply power equals the
 //! mechanical accounting with the same regeneration setting: [`Regeneration::Supply`] at
@@ -54,6 +63,9 @@ pub struct Drive {
     pub amplifier_efficiency: f64,
     /// Largest admissible joint torque `|τ|` (N·m) for [`Split::PeakLimited`]; `None`: unlimited.
     pub rated_torque: Option<f64>,
+    /// Rotor inertia `J` at the motor shaft, gear input included (kg·m², ≥ 0); reflected to the
+    /// joint as `N² J` by [`reflect_rotors`].
+    pub rotor_inertia: f64,
 }
 
 impl Drive {
@@ -68,7 +80,13 @@ impl Drive {
             coulomb_friction: 0.0,
             amplifier_efficiency: 1.0,
             rated_torque: None,
+            rotor_inertia: 0.0,
         }
+    }
+
+    /// Rotor inertia reflected to the joint, `N² J` (kg·m²).
+    pub fn reflected_inertia(&self) -> f64 {
+        self.gear_ratio * self.gear_ratio * self.rotor_inertia
     }
 
     /// Copper-loss weight `R/(k_t N)²` (Ω·A²/(N·m)² = W/(N·m)²): `p_cu = w τ²` for an ideal
@@ -108,6 +126,7 @@ impl Drive {
             ("resistance", self.resistance),
             ("viscous_friction", self.viscous_friction),
             ("coulomb_friction", self.coulomb_friction),
+            ("rotor_inertia", self.rotor_inertia),
         ];
         for (f, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -227,6 +246,20 @@ impl Drives {
         }
         Ok(())
     }
+}
+
+/// The effective mechanism of `model` driven by `drives`: each actuated proximal link's
+/// inertia raised by its drive's reflected rotor inertia `N² J` ([`Drive::reflected_inertia`];
+/// added to the inertia about the centre of mass, so the inertia about the base joint rises by
+/// the same amount and the mass and centre of mass are unchanged). Drives are matched to the
+/// actuated legs in leg order; a model without rotor inertia comes back unchanged.
+pub fn reflect_rotors(model: &Mechanism, drives: &Drives) -> Mechanism {
+    let mut m = model.clone();
+    let act: Vec<usize> = model.actuated_legs().collect();
+    for (&leg, d) in act.iter().zip(&drives.actuators) {
+        m.legs[leg].proximal.inertia += d.reflected_inertia();
+    }
+    m
 }
 
 /// Power (W) of one actuator's parts at one sample; every loss is ≥ 0.

@@ -14,6 +14,7 @@ use crate::trajectory::{Sample, Trajectory};
 
 /// How the actuators' powers `p_k` are turned into the power drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[non_exhaustive]
 pub enum Accounting {
     /// Signed net power `Σ p_k`: regeneration fully credited. Over a rest-to-rest motion without
     /// gravity it integrates to zero (work–energy theorem).

@@ -3,6 +3,7 @@
 //! cell is computed independently and collected in grid order).
 
 use crate::data::Data;
+use crate::drives::{self, Drives, ElectricalTotals};
 use crate::energy::{self, EnergyTotals};
 use crate::error::Error;
 use crate::mechanism::Mechanism;
@@ -49,6 +50,11 @@ pub trait Study: Sync {
     fn grid(&self) -> &SweepSpec;
     /// The mechanism with every guide at offset `delta` (m), or as written for `None`.
     fn mechanism_at(&self, delta: Option<f64>) -> Result<Mechanism, Error>;
+    /// The drives, whose `electrical` accounting every cell then carries; `None` (the default):
+    /// mechanical energies only.
+    fn drives(&self) -> Option<&Drives> {
+        None
+    }
 }
 
 /// One cell of a sweep.
@@ -71,6 +77,8 @@ pub struct CellResult {
     pub cell: Cell,
     /// Energies and peaks.
     pub totals: EnergyTotals,
+    /// The `electrical` accounting (supply energy and its parts) when the study has drives.
+    pub electrical: Option<ElectricalTotals>,
 }
 
 /// Energies of one cell of `scenario`.
@@ -78,7 +86,7 @@ pub fn run_cell<S: Study + ?Sized>(scenario: &S, cell: &Cell) -> Result<CellResu
     let model = scenario.mechanism_at(cell.delta)?;
     let traj = scenario.trajectory().with_phi(cell.phi).build()?;
     let mut data = Data::new(&model);
-    let totals = energy::trajectory_energy(&model, &traj, &mut data).map_err(|e| {
+    let at_cell = |e: Error| {
         Error::Invalid(format!(
             "{}: cell φ = {:.3}°{}: {e}",
             scenario.source(),
@@ -87,12 +95,20 @@ pub fn run_cell<S: Study + ?Sized>(scenario: &S, cell: &Cell) -> Result<CellResu
                 .map(|d| format!(", δ = {d} m"))
                 .unwrap_or_default()
         ))
-    })?;
+    };
+    let totals = energy::trajectory_energy(&model, &traj, &mut data).map_err(at_cell)?;
+    // The drives' split sets its own actuator weights: a fresh workspace.
+    let electrical = scenario
+        .drives()
+        .map(|d| drives::trajectory_electrical(&model, &traj, &mut Data::new(&model), d))
+        .transpose()
+        .map_err(at_cell)?;
     Ok(CellResult {
         scenario: scenario.name().to_string(),
         paper_column: scenario.paper_column().map(str::to_string),
         cell: cell.clone(),
         totals,
+        electrical,
     })
 }
 

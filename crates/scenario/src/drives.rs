@@ -11,13 +11,18 @@
 //! gear_ratio = 20.0               # motor turns per joint turn
 //! torque_constant = 0.36          # N·m/A
 //! resistance = 2.3                # Ω
+//! rotor_inertia = 3e-5            # kg·m² at the motor shaft (optional, default 0)
 //! [[drives.actuators]]            # optional: one per actuated leg, in leg order, each field
 //! resistance = 1.2                # overriding `motor`'s
 //! ```
 //!
-//! Without the section a scenario has no drives and every result is the mechanical one.
+//! Without the section a scenario has no drives and every result is the mechanical one. With
+//! it, the scenario's mechanism carries the drives' reflected rotor inertia
+//! ([`pkm_model::drives::reflect_rotors`]); a drive set loaded beside a scenario is joined to
+//! it the same way by [`attach`].
 
-use pkm_model::drives::{Drive, Drives, Regeneration, Split};
+use crate::Scenario;
+use pkm_model::drives::{reflect_rotors, Drive, Drives, Regeneration, Split};
 use pkm_model::error::Error;
 use pkm_model::mechanism::Mechanism;
 use serde::Deserialize;
@@ -43,6 +48,8 @@ pub(crate) struct FileDrive {
     amplifier_efficiency: Option<f64>,
     /// Largest joint torque for the peak-limited split (N·m). Default: unlimited.
     rated_torque: Option<f64>,
+    /// Rotor inertia at the motor shaft, gear input included (kg·m²). Default 0.
+    rotor_inertia: Option<f64>,
 }
 
 impl FileDrive {
@@ -57,6 +64,7 @@ impl FileDrive {
             coulomb_friction: self.coulomb_friction.or(base.coulomb_friction),
             amplifier_efficiency: self.amplifier_efficiency.or(base.amplifier_efficiency),
             rated_torque: self.rated_torque.or(base.rated_torque),
+            rotor_inertia: self.rotor_inertia.or(base.rotor_inertia),
         }
     }
 
@@ -80,6 +88,7 @@ impl FileDrive {
             coulomb_friction: self.coulomb_friction.unwrap_or(0.0),
             amplifier_efficiency: self.amplifier_efficiency.unwrap_or(1.0),
             rated_torque: self.rated_torque,
+            rotor_inertia: self.rotor_inertia.unwrap_or(0.0),
         };
         d.check(prefix).map_err(|e| match e {
             Error::Model { field, reason } => (field, reason),
@@ -185,13 +194,19 @@ pub(crate) fn resolve(
 pub fn load(path: impl AsRef<Path>, mechanism: &Mechanism) -> Result<Drives, Error> {
     let path = path.as_ref();
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse(&text, &path.display().to_string(), mechanism)
+}
+
+/// A drive set from its text `text` (the `[drives]` fields at its top level) for `mechanism`;
+/// `file` names it in errors, which name the field too.
+pub fn parse(text: &str, file: &str, mechanism: &Mechanism) -> Result<Drives, Error> {
     let err = |field: String, reason: String| Error::Scenario {
-        file: path.display().to_string(),
+        file: file.to_string(),
         field,
         reason,
     };
-    let raw: FileDrives = toml::from_str(&text).map_err(|e| {
-        let (field, reason) = super::describe_toml_error(&text, &e);
+    let raw: FileDrives = toml::from_str(text).map_err(|e| {
+        let (field, reason) = super::describe_toml_error(text, &e);
         err(field, reason)
     })?;
     match resolve(Some(raw), mechanism) {
@@ -199,4 +214,23 @@ pub fn load(path: impl AsRef<Path>, mechanism: &Mechanism) -> Result<Drives, Err
         Ok(None) => Err(err("(document)".into(), "no drives".into())),
         Err((f, r)) => Err(err(f, r)),
     }
+}
+
+/// `scenario` driven by `drives` (a drive set loaded beside it): the drives set and the
+/// mechanism given their reflected rotor inertia, as if they were the scenario's `[drives]`
+/// section. A scenario that has drives already is refused (its mechanism carries its own rotors).
+pub fn attach(scenario: &Scenario, drives: Drives) -> Result<Scenario, Error> {
+    if scenario.drives.is_some() {
+        return Err(Error::Scenario {
+            file: scenario.path.display().to_string(),
+            field: "drives".into(),
+            reason: "the scenario has its own drives: a drive set cannot be attached as well"
+                .into(),
+        });
+    }
+    drives.check(&scenario.mechanism)?;
+    let mut sc = scenario.clone();
+    sc.mechanism = reflect_rotors(&scenario.mechanism, &drives);
+    sc.drives = Some(drives);
+    Ok(sc)
 }

@@ -151,7 +151,8 @@ pub struct Scenario {
     /// Which column of the paper's Table 2 this scenario stands for (`3rrr`, `4rrr`,
     /// `prrr_2rrr`), if any.
     pub paper_column: Option<String>,
-    /// The mechanism, guide offsets as written.
+    /// The mechanism, guide offsets as written; with `[drives]`, the proximal links carry the
+    /// reflected rotor inertia ([`pkm_model::drives::reflect_rotors`]).
     pub mechanism: Mechanism,
     /// The trajectory.
     pub trajectory: TrajectorySpec,
@@ -314,6 +315,11 @@ impl Scenario {
             .map_err(|(f, r)| err((format!("test_override.{f}"), r)))?;
         let drives = drives::resolve(raw.drives.clone(), &mechanism)
             .map_err(|(f, r)| err((format!("drives.{f}"), r)))?;
+        // The drives' rotors turn with the proximal links (see `pkm_model::drives`).
+        let mechanism = match &drives {
+            Some(d) => pkm_model::drives::reflect_rotors(&mechanism, d),
+            None => mechanism,
+        };
         let sc = Scenario {
             drives,
             simulation,
@@ -395,6 +401,9 @@ impl pkm_model::sweep::Study for Scenario {
     }
     fn mechanism_at(&self, delta: Option<f64>) -> Result<Mechanism, Error> {
         Scenario::mechanism_at(self, delta)
+    }
+    fn drives(&self) -> Option<&pkm_model::drives::Drives> {
+        self.drives.as_ref()
     }
 }
 
