@@ -5,10 +5,12 @@
 //! cargo run --release --example drives [-- DRIVE_SET.toml]
 //! ```
 //!
-//! Default drive set: `scenarios/drives/servo.toml` (NOT IN THE PAPER). Each scenario runs its
-//! full trajectory as written (the (P)RRR+2RRR at its written guide offset); the 4RRR under
-//! every redundancy split and once more peak-limited with its most loaded
-//! motor rated at 80 % of its minimum-norm peak joint torque (a limit that binds).
+//! Default drive set: `scenarios/drives/servo.toml` (NOT IN THE PAPER), attached to each
+//! scenario (its rotor inertia reflected into the proximal links). Each scenario runs its full
+//! trajectory as written (the (P)RRR+2RRR at its written guide offset); the 4RRR under every
+//! redundancy split and once more peak-limited with its most loaded motor rated at 80 % of its
+//! minimum-norm peak joint torque (a limit that binds). Then the report's drive study
+//! (`pkm_agreement::drives`) of each scenario, with the time it takes.
 
 use pkm_harness::energy::{self, Accounting};
 use pkm_harness::scenario::drives as drive_file;
@@ -39,11 +41,13 @@ fn run() -> Result<(), pkm_harness::Error> {
         "friction", "gear", "copper", "amplifier", "regen", "peak_A", "peak_Nm"
     );
     for name in ["3rrr", "4rrr", "prrr_2rrr"] {
-        let sc = Scenario::from_file(root.join("scenarios").join(format!("{name}.toml")))?;
+        let bare = Scenario::from_file(root.join("scenarios").join(format!("{name}.toml")))?;
+        let base = drive_file::load(&set, &bare.mechanism)?;
+        let sc = drive_file::attach(&bare, base.clone())?;
         let model = &sc.mechanism;
         let traj = sc.trajectory.build()?;
-        let mech = energy::trajectory_energy(model, &traj, &mut Data::new(model))?;
-        let base = drive_file::load(&set, model)?;
+        // The mechanical energies of the mechanism as written (Table 2's).
+        let mech = energy::trajectory_energy(&bare.mechanism, &traj, &mut Data::new(model))?;
         let mut runs: Vec<(String, Drives)> = Vec::new();
         let splits: &[Split] = if model.actuated_legs().count() > 3 {
             &Split::ALL
@@ -84,6 +88,32 @@ fn run() -> Result<(), pkm_harness::Error> {
                 peak(|a| a.peak_current),
                 peak(|a| a.peak_torque),
             );
+        }
+    }
+    studies(root, &set)
+}
+
+/// The report's drive study of each bundled scenario, timed.
+fn studies(root: &Path, set: &Path) -> Result<(), pkm_harness::Error> {
+    for name in ["3rrr", "4rrr", "prrr_2rrr"] {
+        let sc = Scenario::from_file(root.join("scenarios").join(format!("{name}.toml")))?;
+        let drv = drive_file::load(set, &sc.mechanism)?;
+        let ok = pkm_harness::sweep::run(std::slice::from_ref(&sc))?;
+        let t0 = std::time::Instant::now();
+        let src = set.display().to_string();
+        let study = pkm_harness::agreement::drives::study(&sc, Some((&src, &drv)), &ok)
+            .ok_or_else(|| pkm_harness::Error::Invalid("no study".into()))??;
+        let secs = t0.elapsed().as_secs_f64();
+        let checks = pkm_harness::agreement::drives::checks(&study);
+        let failed = checks.iter().filter(|c| !c.passed()).count();
+        println!(
+            "{name}: drive study in {secs:.2} s ({} cells, {} split runs; {} checks, {failed} failed)",
+            study.cells.len(),
+            study.splits.len(),
+            checks.len()
+        );
+        for c in &checks {
+            println!("  {:<60} {:.3e} (tol {:.1e})", c.name, c.value, c.tolerance);
         }
     }
     Ok(())

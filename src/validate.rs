@@ -15,6 +15,9 @@
 //!    non-singular φ intervals;
 //! 4. `compare_with_paper` — the paper comparison, and the fitted paper machines
 //!    (`scenarios/fitted/`) compared the same way;
+//! 4b. `drive_studies` — each scenario's supply energy with its own `[drives]` or the bundled
+//!    drive set ([`DRIVE_SET`]), and the weighted and peak-limited splits against Rapier
+//!    (`agreement::drives`);
 //! 5. `assemble` — the report's sections from those results (the report renders, it does not
 //!    compute).
 
@@ -33,6 +36,13 @@ use pkm_report::{provenance, Assumption, Progress, Report, Section};
 use pkm_scenario::{Limits, Scenario};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
+
+/// The bundled drive set (NOT IN THE PAPER) the drives section applies to every scenario
+/// without its own `[drives]`, and where it comes from.
+pub const DRIVE_SET: (&str, &str) = (
+    "scenarios/drives/servo.toml",
+    include_str!("../scenarios/drives/servo.toml"),
+);
 
 /// What to validate and where to write the report.
 #[derive(Clone, Debug, PartialEq)]
@@ -216,8 +226,10 @@ pub fn validate_suite(
     let scored = score(&suite.scenarios, &raw, progress);
     let (maps, optima) = maps_and_optimum(&suite.scenarios, &raw, &settings, progress);
     let paper = compare_with_paper(suite, &raw);
+    let drives = drive_studies(&suite.scenarios, &raw, progress);
     progress.begin("report", 1);
-    let report = assemble(suite, full, &settings, &raw, scored, maps, optima, &paper)?;
+    let mut report = assemble(suite, full, &settings, &raw, scored, maps, optima, &paper)?;
+    report.sections.push(drives_section(&drives)?);
     let written = match out {
         Some(dir) => report.write(dir)?,
         None => Vec::new(),
@@ -521,6 +533,40 @@ fn compare_with_paper(suite: &Suite, raw: &Raw) -> Paper {
         fitted_accounting,
         fitted_comparison,
     }
+}
+
+/// A scenario's name and its drive study (`None`: no drives).
+type DriveStudies = Vec<(String, Option<Result<agreement::drives::DriveStudy, Error>>)>;
+
+/// Stage 4b: every scenario's drive study, with its own `[drives]` or the bundled
+/// [`DRIVE_SET`].
+fn drive_studies(scenarios: &[Scenario], raw: &Raw, progress: &dyn Progress) -> DriveStudies {
+    progress.begin("drives", scenarios.len() as u64);
+    let (src, text) = DRIVE_SET;
+    let out = scenarios
+        .par_iter()
+        .zip(&raw.ok)
+        .map(|(sc, ok)| {
+            let study = match pkm_scenario::drives::parse(text, src, &sc.mechanism) {
+                Ok(set) => agreement::drives::study(sc, Some((&format!("`{src}`"), &set)), ok),
+                Err(e) => Some(Err(e)),
+            };
+            progress.advance(1);
+            (sc.name.clone(), study)
+        })
+        .collect();
+    progress.end();
+    out
+}
+
+/// The drives section from the studies and their checks.
+fn drives_section(studies: &DriveStudies) -> Result<Section, Error> {
+    let checks = studies
+        .iter()
+        .filter_map(|(_, s)| s.as_ref()?.as_ref().ok())
+        .flat_map(agreement::drives::checks)
+        .collect();
+    pkm_report::drives::drives_section(studies, checks)
 }
 
 /// Stage 5: the report from the computed results — one section per scenario, the orientation

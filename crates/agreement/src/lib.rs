@@ -5,6 +5,7 @@ pub mod analytic;
 pub mod benchmarks;
 pub mod calibration;
 pub mod collision;
+pub mod drives;
 pub mod maps;
 pub mod paper;
 pub mod reference;

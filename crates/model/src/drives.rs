@@ -525,6 +525,44 @@ fn split_torques(
     Ok(())
 }
 
+/// The joint torques (N·m, one per leg) of the first `samples` samples of `traj` under
+/// `drives.split`: the series a simulation feeds and scores a split against. Errors name the
+/// sample.
+pub fn split_series(
+    model: &Mechanism,
+    traj: &Trajectory,
+    samples: usize,
+    drives: &Drives,
+) -> Result<Vec<Vec<f64>>, Error> {
+    drives.check(model)?;
+    let mut data = Data::new(model);
+    set_split_weights(model, drives, &mut data)?;
+    let limits = rated_limits(model, drives);
+    let mut out = Vec::with_capacity(samples.min(traj.n_samples()));
+    for k in 0..samples.min(traj.n_samples()) {
+        let s = traj.sample(k);
+        let at = At {
+            index: s.index,
+            time: s.time,
+        };
+        dynamics::inverse_dynamics(model, &mut data, &s.motion).map_err(|e| e.at(at))?;
+        let mut tau = Vec::with_capacity(model.n_legs());
+        split_torques(model, drives, &data, &limits, &mut tau)
+            .map_err(|r| Error::Invalid(format!("{} split at {at}: {r}", drives.split.name())))?;
+        out.push(tau);
+    }
+    Ok(out)
+}
+
+/// Each leg's rated torque (`None`: unlimited or not actuated).
+fn rated_limits(model: &Mechanism, drives: &Drives) -> Vec<Option<f64>> {
+    let mut limits = vec![None; model.n_legs()];
+    for (leg, d) in model.actuated_legs().zip(&drives.actuators) {
+        limits[leg] = d.rated_torque;
+    }
+    limits
+}
+
 /// Integrates the `electrical` accounting along `traj`: the inverse dynamics at every sample
 /// under `drives.split`, then [`sample_power`], trapezoid rule as [`crate::energy`]. Errors name
 /// the sample. `data`'s actuator weights are set by the split (see [`set_split_weights`]).
@@ -538,10 +576,7 @@ pub fn trajectory_electrical(
     drives.check(model)?;
     set_split_weights(model, drives, data)?;
     let act: Vec<usize> = model.actuated_legs().collect();
-    let mut limits = vec![None; model.n_legs()];
-    for (&leg, d) in act.iter().zip(&drives.actuators) {
-        limits[leg] = d.rated_torque;
-    }
+    let limits = rated_limits(model, drives);
     let mut out = ElectricalTotals {
         actuators: act
             .iter()

@@ -21,6 +21,7 @@ use pkm_model::error::Error;
 use std::path::{Path, PathBuf};
 
 pub mod calibration;
+pub mod drives;
 pub mod engines;
 pub mod markdown;
 pub mod plots;

@@ -32,7 +32,7 @@ pub fn slug(name: &str) -> String {
         .collect()
 }
 
-fn csv_bytes(header: &[&str], rows: &[Vec<String>]) -> Result<Vec<u8>, Error> {
+pub(crate) fn csv_bytes(header: &[&str], rows: &[Vec<String>]) -> Result<Vec<u8>, Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
     w.write_record(header).map_err(e)?;

@@ -145,6 +145,7 @@ pub struct RunBuilder<'a> {
     kind: RunKind,
     scenario: &'a str,
     sensors: Option<&'a CollisionSpec>,
+    torques: Option<&'a [Vec<f64>]>,
 }
 
 impl<'a> RunBuilder<'a> {
@@ -162,6 +163,7 @@ impl<'a> RunBuilder<'a> {
             kind: RunKind::MotionDriven,
             scenario: "",
             sensors: None,
+            torques: None,
         }
     }
 
@@ -196,6 +198,16 @@ impl<'a> RunBuilder<'a> {
     /// simulates the builder's mechanism (kinematics, motor targets and initial state from it).
     pub fn analytic(mut self, model: &'a Mechanism) -> Self {
         self.models.analytic = model;
+        self
+    }
+
+    /// A given split of the joint torques (N·m; one vector per sample, one entry per leg, at
+    /// least as many samples as the run) in place of the analytic model's minimum-norm split:
+    /// fed joints are given these torques, and the run's analytic torques and powers (what it is
+    /// scored against) are these. The platform motion is the model's; a mechanism with guides is
+    /// refused (its guide forces depend on the split).
+    pub fn torques(mut self, series: &'a [Vec<f64>]) -> Self {
+        self.torques = Some(series);
         self
     }
 
@@ -605,6 +617,44 @@ fn read_vels(rig: &Rig, out: &mut [BodyVel]) {
     }
 }
 
+/// Replaces the analytic torques and powers of `samples` by the split `series`
+/// ([`RunBuilder::torques`]).
+fn given_torques(
+    model: &Mechanism,
+    series: &[Vec<f64>],
+    samples: &mut [Analytic],
+) -> Result<(), Error> {
+    if model.n_guides() > 0 {
+        return Err(Error::Invalid(
+            "a given torque split is for mechanisms without guides (guide forces depend on the split)".into(),
+        ));
+    }
+    if series.len() < samples.len() {
+        return Err(Error::Invalid(format!(
+            "a given torque split has {} samples for a run of {}",
+            series.len(),
+            samples.len()
+        )));
+    }
+    for (k, (a, tau)) in samples.iter_mut().zip(series).enumerate() {
+        if tau.len() != model.n_legs() || tau.iter().any(|t| !t.is_finite()) {
+            return Err(Error::Invalid(format!(
+                "a given torque split at sample {k}: {} finite torques needed, got {tau:?}",
+                model.n_legs()
+            )));
+        }
+        a.tau.clone_from(tau);
+        let rotary = model
+            .legs
+            .iter()
+            .zip(tau.iter().zip(&a.theta_dot))
+            .filter(|(l, _)| l.actuated)
+            .map(|(_, (t, w))| t * w);
+        a.power = energy::powers(rotary);
+    }
+    Ok(())
+}
+
 /// The run of a [`RunBuilder`]: the analytic reference, the rig at `t₀`, then per sample the
 /// pose measurements, the step, the joint measurements and the [`Step`] record.
 fn simulate(b: RunBuilder<'_>) -> Result<Run, Error> {
@@ -614,7 +664,10 @@ fn simulate(b: RunBuilder<'_>) -> Result<Run, Error> {
     let samples = b.samples.clamp(2, traj.n_samples());
     let act = actuation(model, &kind);
     let mut data = Data::new(model);
-    let reference = reference(b.models, traj, samples, spec, &mut data)?;
+    let mut reference = reference(b.models, traj, samples, spec, &mut data)?;
+    if let Some(series) = b.torques {
+        given_torques(b.models.analytic, series, &mut reference.samples)?;
+    }
     let mut rig = initial_rig(model, traj, spec, &kind, &act, &mut data)?;
     let sensors = b
         .sensors

@@ -1,0 +1,426 @@
+//! The `electrical` accounting of each scenario with a drive set ([`pkm_model::drives`]) beside
+//! the mechanical Table-2 numbers, and the copper-weighted and peak-limited redundancy splits
+//! scored against Rapier.
+//!
+//! **Cells.** Per scenario, the sweep's first cell and its best cell under the scenario's
+//! primary accounting (the paper's optimum): the supply energy and its parts along the full
+//! path, at the mechanism with the drives' reflected rotor inertia, beside that cell's
+//! mechanical energies from the sweep on the mechanism as written (the numbers the Table-2
+//! comparison shows).
+//!
+//! **Splits against Rapier** (redundant machines without guides): the split runs of
+//! [`pkm_engines::simulation`] score the minimum-norm split; here the same run, the last
+//! actuated leg fed, scores two more splits: the copper-weighted split with unlike motors (the
+//! first actuator's winding resistance doubled: a per-actuator drive set) and the peak-limited
+//! split with a limit that binds (the first actuator rated at [`BINDING_FRACTION`] of its
+//! weighted-split peak). The fed leg is given that split's torque; the three motors must then
+//! supply that split's remaining torques, which are compared with the simulation's tolerances.
+
+use super::Check;
+use pkm_engines::simulation::{self, measure, Actuation, ErrorStats, Run, RunBuilder, RunKind};
+use pkm_model::drives::{self as model_drives, Drives, ElectricalTotals, Split};
+use pkm_model::energy::{Accounting, Energies};
+use pkm_model::error::Error;
+use pkm_model::sweep::{self, Cell, CellResult};
+use pkm_scenario::drives as scenario_drives;
+use pkm_scenario::simulation::Scored;
+use pkm_scenario::Scenario;
+use rayon::prelude::*;
+
+/// Simulated part of the path for the extra split runs (s): the first line and the step
+/// after it (one segment boundary), half of the minimum-norm split runs' default.
+pub const SPLIT_DURATION: f64 = 1.1;
+
+/// Fraction of its weighted-split peak torque the peak-limited run rates the first actuator at.
+pub const BINDING_FRACTION: f64 = 0.8;
+
+/// Factor on the first actuator's winding resistance in the split runs (unlike motors).
+pub const RESISTANCE_FACTOR: f64 = 2.0;
+
+/// Relative tolerance of the energy balance `supply − losses = ΔKE + ΔPE` (trapezoid rule).
+pub const BALANCE_TOL: f64 = 1e-6;
+
+/// One cell's supply energy beside its mechanical energies.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriveCell {
+    /// Which cell: `first` (the sweep's first) or `best` (least energy, primary accounting).
+    pub label: String,
+    /// The cell.
+    pub cell: Cell,
+    /// The cell's mechanical energies from the sweep (J, one per accounting): Table 2's.
+    pub mechanical: Energies,
+    /// The `electrical` accounting there (J).
+    pub electrical: ElectricalTotals,
+}
+
+/// One split scored against Rapier.
+#[derive(Debug)]
+pub struct SplitRun {
+    /// The split.
+    pub split: Split,
+    /// How the drives were set for it.
+    pub setting: String,
+    /// The run (fed leg given that split's torque), or why it could not run.
+    pub run: Result<Run, Error>,
+    /// Largest `|τ|` the split's series reaches on the rated actuator over the run (N·m) and its
+    /// rating, for the peak-limited split.
+    pub limit: Option<(f64, f64)>,
+    /// Samples where the limit engages or releases (the split's torques have a kink there).
+    pub kinks: Vec<usize>,
+}
+
+/// A scenario's drive study.
+#[derive(Debug)]
+pub struct DriveStudy {
+    /// Scenario name.
+    pub scenario: String,
+    /// Where the drives came from (a drive-set file, or the scenario's `[drives]`).
+    pub source: String,
+    /// The drives.
+    pub drives: Drives,
+    /// The scenario's primary accounting (the mechanical column beside the supply).
+    pub accounting: Accounting,
+    /// The cells.
+    pub cells: Vec<DriveCell>,
+    /// The splits scored against Rapier (empty unless redundant and without guides).
+    pub splits: Vec<SplitRun>,
+    /// Simulation tolerances: relative RMS, relative max, relative max at boundaries.
+    pub tolerances: (f64, f64, f64),
+    /// Simulation time step (s).
+    pub dt: f64,
+    /// The simulation's scored samples and boundary half-width (samples).
+    pub scoring: (Scored, usize),
+}
+
+/// The sweep's first cell and its best under `accounting` (once if they coincide).
+pub fn picks(ok: &[CellResult], accounting: Accounting) -> Vec<(&'static str, &CellResult)> {
+    let k = accounting.index();
+    let Some(first) = ok.first() else {
+        return Vec::new();
+    };
+    let best = ok.iter().fold(first, |b, r| {
+        if r.totals.energy[k] < b.totals.energy[k] {
+            r
+        } else {
+            b
+        }
+    });
+    if std::ptr::eq(best, first) {
+        vec![("first, best", first)]
+    } else {
+        vec![("first", first), ("best", best)]
+    }
+}
+
+/// The drive study of `scenario`: its own `[drives]`, or else the drive set `set`
+/// (`(source, drives)`) attached to it; `ok` are its feasible sweep cells. `None` when it has
+/// neither.
+pub fn study(
+    scenario: &Scenario,
+    set: Option<(&str, &Drives)>,
+    ok: &[CellResult],
+) -> Option<Result<DriveStudy, Error>> {
+    let (driven, source) = match (&scenario.drives, set) {
+        (Some(_), _) => (
+            Ok(scenario.clone()),
+            format!("`{}` [drives]", scenario.path.display()),
+        ),
+        (None, Some((src, d))) => (scenario_drives::attach(scenario, d.clone()), src.into()),
+        (None, None) => return None,
+    };
+    Some(driven.and_then(|sc| run_study(&sc, source, ok)))
+}
+
+/// [`study`] on the scenario with drives.
+fn run_study(driven: &Scenario, source: String, ok: &[CellResult]) -> Result<DriveStudy, Error> {
+    let drives = driven
+        .drives
+        .clone()
+        .ok_or_else(|| Error::Invalid("drive study: no drives".into()))?;
+    let picked = picks(ok, driven.accounting);
+    let (cells, splits) = rayon::join(
+        || {
+            picked
+                .par_iter()
+                .map(|(label, r)| {
+                    let e = sweep::run_cell(driven, &r.cell)?;
+                    let electrical = e
+                        .electrical
+                        .ok_or_else(|| Error::Invalid("drive study: no electrical".into()))?;
+                    Ok(DriveCell {
+                        label: label.to_string(),
+                        cell: r.cell.clone(),
+                        mechanical: r.totals.energy,
+                        electrical,
+                    })
+                })
+                .collect::<Result<Vec<_>, Error>>()
+        },
+        || split_runs(driven, &drives),
+    );
+    let spec = &driven.simulation;
+    Ok(DriveStudy {
+        scenario: driven.name.clone(),
+        source,
+        drives,
+        accounting: driven.accounting,
+        cells: cells?,
+        splits,
+        tolerances: (
+            spec.torque_rel_rms,
+            spec.torque_rel_max,
+            spec.boundary_torque_rel_max,
+        ),
+        dt: simulation::trajectory(driven)
+            .map(|t| t.dt)
+            .unwrap_or(f64::NAN),
+        scoring: (spec.scored, spec.boundary_halfwidth),
+    })
+}
+
+/// The weighted and peak-limited splits of a redundant machine without guides, each in one
+/// Rapier run with the last actuated leg fed (see the module documentation).
+pub fn split_runs(driven: &Scenario, drives: &Drives) -> Vec<SplitRun> {
+    let model = &driven.mechanism;
+    let act: Vec<usize> = model.actuated_legs().collect();
+    if act.len() <= 3 || model.n_guides() > 0 {
+        return Vec::new();
+    }
+    let mut unlike = drives.clone();
+    unlike.actuators[0].resistance *= RESISTANCE_FACTOR;
+    let what = format!(
+        "actuator 1's R ×{RESISTANCE_FACTOR} ({} Ω)",
+        unlike.actuators[0].resistance
+    );
+    let weighted = Drives {
+        split: Split::Weighted,
+        ..unlike.clone()
+    };
+    let peak = Drives {
+        split: Split::PeakLimited,
+        ..unlike
+    };
+    [(weighted, what.clone()), (peak, what)]
+        .into_par_iter()
+        .map(|(d, what)| split_run(driven, d, &what, *act.last().unwrap_or(&0)))
+        .collect()
+}
+
+/// One split's run: the series, the binding limit (peak-limited), the simulation.
+fn split_run(driven: &Scenario, mut drives: Drives, what: &str, fed: usize) -> SplitRun {
+    let split = drives.split;
+    let mut setting = format!("{what}; leg {} fed", fed + 1);
+    let mut limit = None;
+    let mut kinks = Vec::new();
+    let run = (|| {
+        let model = &driven.mechanism;
+        let traj = simulation::trajectory(driven)?;
+        let n = simulation::samples_for(SPLIT_DURATION, traj.dt).min(traj.n_samples());
+        if split == Split::PeakLimited {
+            let free = Drives {
+                split: Split::Weighted,
+                ..drives.clone()
+            };
+            let series = model_drives::split_series(model, &traj, n, &free)?;
+            let leg = model.actuated_legs().next().unwrap_or(0);
+            let p = series.iter().map(|t| t[leg].abs()).fold(0.0, f64::max);
+            let rated = BINDING_FRACTION * p;
+            drives.actuators[0].rated_torque = Some(rated);
+            setting.push_str(&format!(
+                "; actuator 1 rated {BINDING_FRACTION} × its weighted peak {p:.4} N·m"
+            ));
+            let series = model_drives::split_series(model, &traj, n, &drives)?;
+            let reached = series.iter().map(|t| t[leg].abs()).fold(0.0, f64::max);
+            limit = Some((reached, rated));
+            let on: Vec<bool> = series
+                .iter()
+                .map(|t| t[leg].abs() >= rated * (1.0 - 1e-12))
+                .collect();
+            kinks = (1..on.len()).filter(|&k| on[k] != on[k - 1]).collect();
+            return simulate(driven, &traj, n, fed, &series);
+        }
+        let series = model_drives::split_series(model, &traj, n, &drives)?;
+        simulate(driven, &traj, n, fed, &series)
+    })();
+    SplitRun {
+        split,
+        setting,
+        run,
+        limit,
+        kinks,
+    }
+}
+
+/// The Rapier run of `n` samples with leg `fed` given `series` and the rest position motors.
+fn simulate(
+    driven: &Scenario,
+    traj: &pkm_model::trajectory::Trajectory,
+    n: usize,
+    fed: usize,
+    series: &[Vec<f64>],
+) -> Result<Run, Error> {
+    RunBuilder::new(&driven.mechanism, traj, &driven.simulation)
+        .samples(n)
+        .kind(RunKind::Split { fed: vec![fed] })
+        .scenario(&driven.name)
+        .torques(series)
+        .run()
+}
+
+/// Each motor's torque error statistics of `run`, with the samples within the boundary
+/// half-width of a kink of the split (`kinks`) counted as boundary samples like those at a
+/// segment boundary: a kink in the fed torque is a jump in its rate, which rings for a few steps
+/// in the stiff motors as the quintic's jerk jump does.
+pub fn motor_stats(
+    run: &Run,
+    kinks: &[usize],
+    (scored, h): (Scored, usize),
+) -> Vec<(usize, ErrorStats)> {
+    if kinks.is_empty() {
+        return run
+            .summary
+            .torque
+            .iter()
+            .enumerate()
+            .filter_map(|(i, e)| e.map(|e| (i, e)))
+            .collect();
+    }
+    let mut steps = run.steps.clone();
+    for &k in kinks {
+        let hi = (k + h).min(steps.len().saturating_sub(1));
+        for st in &mut steps[k.saturating_sub(h)..=hi] {
+            st.boundary = true;
+        }
+    }
+    run.actuation
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| **a == Actuation::Position)
+        .map(|(i, _)| {
+            // The same normaliser as the run's own statistics (its scored peak).
+            let peak = run.summary.torque.get(i).copied().flatten().map(|e| e.peak);
+            (
+                i,
+                measure::error_stats(&steps, scored, peak, |st| {
+                    (st.tau_analytic[i], st.tau_measured[i])
+                }),
+            )
+        })
+        .collect()
+}
+
+/// The checks of a drive study: the energy balance of every cell, and per split run the motors'
+/// torque errors against that split (the simulation's tolerances) and, peak-limited, that the
+/// limit binds and holds.
+pub fn checks(s: &DriveStudy) -> Vec<Check> {
+    let sc = s.scenario.as_str();
+    let mut out = Vec::new();
+    for c in &s.cells {
+        let e = &c.electrical;
+        let work = (e.kinetic.1 - e.kinetic.0) + (e.potential.1 - e.potential.0);
+        let rel = (e.supply - e.losses() - work).abs() / e.supply.abs().max(1e-12);
+        out.push(Check::at_most(
+            sc,
+            format!("electrical energy balance ({} cell)", c.label),
+            rel,
+            BALANCE_TOL,
+            "",
+            format!(
+                "|supply − losses − (ΔKE + ΔPE)| / supply, φ = {:.0}°; supply {:.4} J",
+                c.cell.phi.to_degrees(),
+                e.supply
+            ),
+        ));
+    }
+    for r in &s.splits {
+        out.extend(split_checks(s, r));
+    }
+    out
+}
+
+/// One split run's checks.
+fn split_checks(s: &DriveStudy, r: &SplitRun) -> Vec<Check> {
+    let sc = s.scenario.as_str();
+    let name = r.split.name();
+    let run = match &r.run {
+        Ok(run) => run,
+        Err(e) => {
+            return vec![Check::claim(
+                sc,
+                format!("{name} split simulated"),
+                false,
+                e.to_string(),
+            )]
+        }
+    };
+    let (rms_tol, max_tol, b_tol) = s.tolerances;
+    let motors = motor_stats(run, &r.kinks, s.scoring);
+    let worst = |f: fn(&ErrorStats) -> f64| {
+        motors
+            .iter()
+            .map(|(i, e)| (*i, f(e)))
+            .fold((0, f64::NEG_INFINITY), |m, x| if x.1 > m.1 { x } else { m })
+    };
+    let (ri, rms) = worst(|e| e.rel_rms);
+    let (mi, max) = worst(|e| e.rel_max);
+    let (bi, bmax) = worst(|e| e.boundary_rel_max);
+    let detail = format!(
+        "{}; {} motors; {} samples at dt {} s ({SPLIT_DURATION} s); {} kinks of the split \
+         scored as boundaries",
+        r.setting,
+        motors.len(),
+        run.steps.len(),
+        s.dt,
+        r.kinks.len()
+    );
+    let mut out = vec![
+        Check::at_most(
+            sc,
+            format!("{name} split: motor torque rel. RMS error"),
+            rms,
+            rms_tol,
+            "",
+            format!("worst actuator {}; {detail}", ri + 1),
+        ),
+        Check::at_most(
+            sc,
+            format!("{name} split: motor torque rel. max error"),
+            max,
+            max_tol,
+            "",
+            format!(
+                "worst actuator {} at t = {:.4} s",
+                mi + 1,
+                motors
+                    .iter()
+                    .find(|m| m.0 == mi)
+                    .map_or(f64::NAN, |m| m.1.max_at)
+            ),
+        ),
+        Check::at_most(
+            sc,
+            format!("{name} split: motor torque rel. max error at boundaries"),
+            bmax,
+            b_tol,
+            "",
+            format!("worst actuator {}", bi + 1),
+        ),
+    ];
+    if let Some((reached, rated)) = r.limit {
+        out.push(Check::claim(
+            sc,
+            "peak-limited split: the limit binds and holds",
+            (reached - rated).abs() <= 1e-9 * rated,
+            format!("actuator 1 peak {reached:.6} N·m, rated {rated:.6} N·m"),
+        ));
+    }
+    if motors.is_empty() {
+        out.push(Check::claim(
+            sc,
+            format!("{name} split: motors scored"),
+            false,
+            "no motor torque scored",
+        ));
+    }
+    out
+}

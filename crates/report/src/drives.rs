@@ -1,0 +1,287 @@
+//! The drives section: each scenario's supply energy and its loss breakdown beside the
+//! mechanical Table-2 numbers, the drive sets, and the copper-weighted and peak-limited splits
+//! scored against Rapier (computed in [`pkm_agreement::drives`]).
+
+use super::markdown::{num, table};
+use super::sections::csv_bytes;
+use super::Section;
+use pkm_agreement::drives::{DriveCell, DriveStudy, SplitRun};
+use pkm_agreement::Check;
+use pkm_model::drives::{Drive, Drives, Parts, Regeneration};
+use pkm_model::error::Error;
+use pkm_scenario::tables::fmt;
+
+/// Path of the section's CSV in the report folder.
+pub const CSV_PATH: &str = "drives/electrical.csv";
+
+/// Header of the section's CSV: one energy per row.
+pub const CSV_HEADER: [&str; 8] = [
+    "scenario",
+    "drive_set",
+    "cell",
+    "phi_deg",
+    "delta_m",
+    "actuator",
+    "quantity",
+    "energy_j",
+];
+
+/// The section from every scenario's study (`None`: the scenario has no drives) and the
+/// studies' checks.
+pub fn drives_section(
+    studies: &[(String, Option<Result<DriveStudy, Error>>)],
+    checks: Vec<Check>,
+) -> Result<Section, Error> {
+    let mut s = Section::new("Drives: supply energy and its losses (NOT IN THE PAPER)");
+    s.text(
+        "What the drives draw from the supply along the full path: the mechanical power of \
+         eq. (14) plus joint friction, gear, copper (R·i²) and amplifier losses, and the \
+         regenerated energy the supply setting dissipates (`pkm_model::drives`). The paper gives \
+         no drives: the drive set is a plausible choice, not the paper's. Each scenario is shown \
+         at its sweep's first cell and at its best cell under its primary accounting; the \
+         *Table 2* column is that cell's mechanical energy from the sweep (the mechanism as \
+         written, the number the Table-2 comparison shows), the supply energy is computed with \
+         the drives' rotor inertia reflected into the proximal links. The mechanical *part* is \
+         the signed net work Σ∫τω dt (zero on a horizontal rest-to-rest path): what the \
+         accounting of Table 2 charges for braking appears here as the regeneration loss.",
+    );
+    let mut rows = Vec::new();
+    let mut csv_rows = Vec::new();
+    let mut sets: Vec<(String, Drives)> = Vec::new();
+    let mut splits = Vec::new();
+    for (name, st) in studies {
+        match st {
+            None => {}
+            Some(Err(e)) => {
+                s.text(format!("`{name}`: no drive study: {e}"));
+            }
+            Some(Ok(st)) => {
+                // One table per drive set: machines differ in their number of actuators only.
+                let same = |d: &Drives| {
+                    d.regeneration == st.drives.regeneration
+                        && d.split == st.drives.split
+                        && distinct(d) == distinct(&st.drives)
+                };
+                if !sets.iter().any(|(src, d)| *src == st.source && same(d)) {
+                    sets.push((st.source.clone(), st.drives.clone()));
+                }
+                for c in &st.cells {
+                    rows.push(cell_row(st, c));
+                    csv_rows.extend(cell_csv(st, c));
+                }
+                splits.extend(st.splits.iter().map(|r| split_row(st, r)));
+            }
+        }
+    }
+    s.text(table(
+        &[
+            "machine",
+            "cell",
+            "φ",
+            "δ (m)",
+            "Table 2 (J)",
+            "supply (J)",
+            "supply / Table 2",
+            "mechanical (J)",
+            "friction (J)",
+            "gear (J)",
+            "copper (J)",
+            "amplifier (J)",
+            "regeneration (J)",
+            "peak current (A)",
+        ],
+        &rows,
+    ));
+    for (src, d) in &sets {
+        s.text(drive_set_text(src, d));
+    }
+    if !splits.is_empty() {
+        s.text(format!(
+            "Splits against Rapier: the three motors' measured torques against the split's \
+             (relative to each actuator's peak), over the first {} s of the path, the fed leg \
+             given the split's torque. Where the peak limit engages or releases the split's \
+             torques have a kink; the samples within the boundary half-width of a kink are \
+             scored as boundary samples. The minimum-norm split is scored in the simulation \
+             section.",
+            pkm_agreement::drives::SPLIT_DURATION
+        ));
+        s.text(table(
+            &[
+                "machine",
+                "split",
+                "setting",
+                "rel. RMS",
+                "rel. max",
+                "rel. max at boundaries and kinks",
+            ],
+            &splits,
+        ));
+    }
+    s.data(
+        CSV_PATH,
+        "supply energy and its parts per cell, in total and per actuator (J)",
+        csv_bytes(&CSV_HEADER, &csv_rows)?,
+    );
+    s.checks = checks;
+    Ok(s)
+}
+
+/// The distinct actuator drives of `d`, in order of first appearance.
+fn distinct(d: &Drives) -> Vec<&Drive> {
+    let mut v: Vec<&Drive> = Vec::new();
+    for a in &d.actuators {
+        if !v.contains(&a) {
+            v.push(a);
+        }
+    }
+    v
+}
+
+fn cell_row(st: &DriveStudy, c: &DriveCell) -> Vec<String> {
+    let e = &c.electrical;
+    let mech = c.mechanical[st.accounting.index()];
+    let p = &e.parts;
+    let peak_a = e
+        .actuators
+        .iter()
+        .map(|a| a.peak_current)
+        .fold(0.0, f64::max);
+    vec![
+        format!("`{}`", st.scenario),
+        c.label.clone(),
+        format!("{:.0}°", c.cell.phi.to_degrees()),
+        c.cell.delta.map(num).unwrap_or_else(|| "—".into()),
+        format!("{} (`{}`)", num(mech), st.accounting.name()),
+        num(e.supply),
+        num(e.supply / mech),
+        num(p.mechanical),
+        num(p.friction),
+        num(p.gear),
+        num(p.copper),
+        num(p.amplifier),
+        num(e.regeneration_loss),
+        num(peak_a),
+    ]
+}
+
+/// The tidy rows of one cell: the Table-2 energies, the supply, the parts in total and per
+/// actuator.
+fn cell_csv(st: &DriveStudy, c: &DriveCell) -> Vec<Vec<String>> {
+    let e = &c.electrical;
+    let row = |actuator: &str, quantity: &str, v: f64| {
+        vec![
+            st.scenario.clone(),
+            st.source.clone(),
+            c.label.clone(),
+            fmt(c.cell.phi.to_degrees()),
+            c.cell.delta.map(fmt).unwrap_or_default(),
+            actuator.to_string(),
+            quantity.to_string(),
+            fmt(v),
+        ]
+    };
+    let mut out = Vec::new();
+    for a in pkm_model::energy::Accounting::ALL {
+        out.push(row(
+            "all",
+            &format!("table2_{}", a.name()),
+            c.mechanical[a.index()],
+        ));
+    }
+    out.push(row("all", "supply", e.supply));
+    out.extend(parts_rows(&e.parts).map(|(q, v)| row("all", q, v)));
+    out.push(row("all", "regeneration", e.regeneration_loss));
+    for a in &e.actuators {
+        let leg = (a.leg + 1).to_string();
+        out.extend(parts_rows(&a.parts).map(|(q, v)| row(&leg, q, v)));
+        out.push(row(&leg, "electrical", a.parts.electrical()));
+    }
+    out
+}
+
+fn parts_rows(p: &Parts) -> impl Iterator<Item = (&'static str, f64)> {
+    [
+        ("mechanical", p.mechanical),
+        ("friction", p.friction),
+        ("gear", p.gear),
+        ("copper", p.copper),
+        ("amplifier", p.amplifier),
+    ]
+    .into_iter()
+}
+
+fn split_row(st: &DriveStudy, r: &SplitRun) -> Vec<String> {
+    let (rms, max, b) = match &r.run {
+        Ok(run) => {
+            let stats = pkm_agreement::drives::motor_stats(run, &r.kinks, st.scoring);
+            let worst = |f: fn(&pkm_engines::simulation::ErrorStats) -> f64| {
+                stats.iter().map(|(_, e)| f(e)).fold(0.0, f64::max)
+            };
+            (
+                num(worst(|e| e.rel_rms)),
+                num(worst(|e| e.rel_max)),
+                num(worst(|e| e.boundary_rel_max)),
+            )
+        }
+        Err(e) => (format!("did not run: {e}"), String::new(), String::new()),
+    };
+    vec![
+        format!("`{}`", st.scenario),
+        format!("`{}`", r.split.name()),
+        r.setting.clone(),
+        rms,
+        max,
+        b,
+    ]
+}
+
+/// The drive set's values, one actuator per row (identical actuators once).
+fn drive_set_text(src: &str, d: &Drives) -> String {
+    let regen = match d.regeneration {
+        Regeneration::Supply { efficiency } => format!("supply (recovers {})", num(efficiency)),
+        other => other.name().to_string(),
+    };
+    let mut rows: Vec<Vec<String>> = Vec::new();
+    let mut last: Option<&Drive> = None;
+    for (k, a) in d.actuators.iter().enumerate() {
+        if last == Some(a) {
+            continue;
+        }
+        last = Some(a);
+        rows.push(vec![
+            if d.actuators.iter().all(|x| x == a) {
+                "every".into()
+            } else {
+                (k + 1).to_string()
+            },
+            num(a.gear_ratio),
+            num(a.gear_efficiency),
+            num(a.torque_constant),
+            num(a.resistance),
+            num(a.rotor_inertia),
+            num(a.viscous_friction),
+            num(a.coulomb_friction),
+            num(a.amplifier_efficiency),
+            a.rated_torque.map(num).unwrap_or_else(|| "—".into()),
+        ]);
+    }
+    format!(
+        "Drive set {src} (NOT IN THE PAPER): regeneration {regen}, split `{}`.\n\n{}",
+        d.split.name(),
+        table(
+            &[
+                "actuator",
+                "N",
+                "η_g",
+                "k_t (N·m/A)",
+                "R (Ω)",
+                "J (kg·m²)",
+                "b (N·m·s/rad)",
+                "c (N·m)",
+                "η_a",
+                "rated (N·m)",
+            ],
+            &rows
+        )
+    )
+}
