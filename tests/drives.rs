@@ -575,3 +575,131 @@ fn rotor_inertia_in_a_scenario_reaches_lagrange_and_the_energy() {
     );
     assert!((el.parts.mechanical - r.totals.energy[net]).abs() < 1e-9);
 }
+
+#[test]
+fn a_given_torque_split_equal_to_the_models_reproduces_the_split_run() {
+    use pkm_harness::simulation::{self, RunBuilder, RunKind};
+    let sc = bundled("4rrr");
+    let model = &sc.mechanism;
+    let traj = simulation::trajectory(&sc).unwrap();
+    let n = 120;
+    // The model's own (minimum-norm) split, given explicitly: the very same run.
+    let drv = uniform(
+        model,
+        Drive::ideal(),
+        Regeneration::SharedBus,
+        Split::MinimumNorm,
+    );
+    let series = drives::split_series(model, &traj, n, &drv).unwrap();
+    assert_eq!(series.len(), n);
+    let kind = RunKind::Split { fed: vec![3] };
+    let plain = RunBuilder::new(model, &traj, &sc.simulation)
+        .samples(n)
+        .kind(kind.clone())
+        .run()
+        .unwrap();
+    let given = RunBuilder::new(model, &traj, &sc.simulation)
+        .samples(n)
+        .kind(kind.clone())
+        .torques(&series)
+        .run()
+        .unwrap();
+    assert_eq!(plain.steps.len(), n);
+    assert_eq!(plain, given);
+
+    // A different split changes what leg 4 is fed and what the motors are scored against.
+    let w = unlike_4rrr(Split::Weighted, [None; 4]);
+    let other = drives::split_series(model, &traj, n, &w).unwrap();
+    let run = RunBuilder::new(model, &traj, &sc.simulation)
+        .samples(n)
+        .kind(kind.clone())
+        .torques(&other)
+        .run()
+        .unwrap();
+    let k = n / 2;
+    assert_eq!(run.steps[k].tau_analytic, other[k]);
+    assert_ne!(run.steps[k].tau_analytic, plain.steps[k].tau_analytic);
+    let e = run.summary.torque[0].expect("leg 1 is a motor");
+    assert!(
+        e.rel_max < 1e-2,
+        "motors follow the weighted split: {}",
+        e.rel_max
+    );
+
+    // Too short a series, or a machine with guides: one-line errors.
+    let err = RunBuilder::new(model, &traj, &sc.simulation)
+        .samples(n)
+        .kind(kind)
+        .torques(&series[..n / 2])
+        .run()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("samples for a run of") && !err.contains('\n'),
+        "{err}"
+    );
+    let sp = bundled("prrr_2rrr");
+    let tr = simulation::trajectory(&sp).unwrap();
+    let d3 = uniform(
+        &sp.mechanism,
+        Drive::ideal(),
+        Regeneration::SharedBus,
+        Split::MinimumNorm,
+    );
+    let s3 = drives::split_series(&sp.mechanism, &tr, 10, &d3).unwrap();
+    let err = RunBuilder::new(&sp.mechanism, &tr, &sp.simulation)
+        .samples(10)
+        .torques(&s3)
+        .run()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("without guides"), "{err}");
+}
+
+#[test]
+fn drive_study_reports_supply_beside_table2_in_a_tidy_csv() {
+    use pkm_harness::agreement::drives as study;
+    let sc = bundled("3rrr");
+    let set = servo(&sc.mechanism);
+    let ok = pkm_harness::sweep::run(std::slice::from_ref(&sc)).unwrap();
+    assert!(
+        ok.iter().all(|r| r.electrical.is_none()),
+        "no drives in the scenario"
+    );
+    let st = study::study(&sc, Some(("servo", &set)), &ok)
+        .expect("a drive set")
+        .unwrap();
+    let picks = study::picks(&ok, sc.accounting);
+    assert_eq!(st.cells.len(), picks.len());
+    assert!(st.splits.is_empty(), "the 3RRR has no redundancy");
+    // The mechanical column is the sweep's (Table 2's) number of the same cell.
+    for (c, (_, r)) in st.cells.iter().zip(&picks) {
+        assert_eq!(c.mechanical, r.totals.energy);
+        assert_eq!(c.cell, r.cell);
+        // The supply pays at least the positive mechanical work plus the losses.
+        assert!(c.electrical.supply > c.mechanical[Accounting::SharedBus.index()]);
+    }
+    let best = picks.last().unwrap().1;
+    let k = sc.accounting.index();
+    assert!(ok
+        .iter()
+        .all(|r| r.totals.energy[k] >= best.totals.energy[k]));
+    let checks = study::checks(&st);
+    assert_eq!(checks.len(), st.cells.len());
+    assert!(checks.iter().all(|c| c.passed()), "{checks:?}");
+
+    let sec = pkm_harness::report::drives::drives_section(&[("3rrr".into(), Some(Ok(st)))], checks)
+        .unwrap();
+    let csv = &sec.files[0];
+    assert_eq!(csv.path, pkm_harness::report::drives::CSV_PATH);
+    let text = String::from_utf8(csv.bytes.clone()).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    assert!(
+        header.ends_with("energy_j") && header.contains("phi_deg") && header.contains("delta_m")
+    );
+    // Per cell: 4 Table-2 rows, supply, 5 parts, regeneration, and 6 rows per actuator.
+    let rows = lines.count();
+    assert_eq!(rows, picks.len() * (4 + 1 + 5 + 1 + 3 * 6));
+    assert!(sec.markdown.contains("NOT IN THE PAPER"));
+}

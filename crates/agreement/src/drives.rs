@@ -2,11 +2,12 @@
 //! the mechanical Table-2 numbers, and the copper-weighted and peak-limited redundancy splits
 //! scored against Rapier.
 //!
-//! **Cells.** Per scenario, the sweep's first cell and its best cell under the scenario's
-//! primary accounting (the paper's optimum): the supply energy and its parts along the full
-//! path, at the mechanism with the drives' reflected rotor inertia, beside that cell's
-//! mechanical energies from the sweep on the mechanism as written (the numbers the Table-2
-//! comparison shows).
+//! **Cells.** Per scenario with a drive set attached, the sweep's first cell and its best cell
+//! under the scenario's primary accounting (the paper's optimum): the supply energy and its
+//! parts along the full path, at the mechanism with the drives' reflected rotor inertia, beside
+//! that cell's mechanical energies from the sweep on the mechanism as written (the numbers the
+//! Table-2 comparison shows). A scenario with its own `[drives]` has the accounting at every
+//! sweep cell (its mechanism carries the rotors throughout); every cell is shown.
 //!
 //! **Splits against Rapier** (redundant machines without guides): the split runs of
 //! [`pkm_engines::simulation`] score the minimum-norm split; here the same run, the last
@@ -137,16 +138,24 @@ fn run_study(driven: &Scenario, source: String, ok: &[CellResult]) -> Result<Dri
         .drives
         .clone()
         .ok_or_else(|| Error::Invalid("drive study: no drives".into()))?;
-    let picked = picks(ok, driven.accounting);
+    // A scenario with its own drives: its sweep carries the accounting at every cell already.
+    let own = ok.iter().all(|r| r.electrical.is_some()) && !ok.is_empty();
+    let picked: Vec<(&str, &CellResult)> = if own {
+        ok.iter().map(|r| ("sweep", r)).collect()
+    } else {
+        picks(ok, driven.accounting)
+    };
     let (cells, splits) = rayon::join(
         || {
             picked
                 .par_iter()
                 .map(|(label, r)| {
-                    let e = sweep::run_cell(driven, &r.cell)?;
-                    let electrical = e
-                        .electrical
-                        .ok_or_else(|| Error::Invalid("drive study: no electrical".into()))?;
+                    let electrical = match &r.electrical {
+                        Some(e) => e.clone(),
+                        None => sweep::run_cell(driven, &r.cell)?
+                            .electrical
+                            .ok_or_else(|| Error::Invalid("drive study: no electrical".into()))?,
+                    };
                     Ok(DriveCell {
                         label: label.to_string(),
                         cell: r.cell.clone(),

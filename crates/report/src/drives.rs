@@ -38,10 +38,11 @@ pub fn drives_section(
          eq. (14) plus joint friction, gear, copper (R·i²) and amplifier losses, and the \
          regenerated energy the supply setting dissipates (`pkm_model::drives`). The paper gives \
          no drives: the drive set is a plausible choice, not the paper's. Each scenario is shown \
-         at its sweep's first cell and at its best cell under its primary accounting; the \
-         *Table 2* column is that cell's mechanical energy from the sweep (the mechanism as \
-         written, the number the Table-2 comparison shows), the supply energy is computed with \
-         the drives' rotor inertia reflected into the proximal links. The mechanical *part* is \
+         at its sweep's first cell and at its best cell under its primary accounting (a \
+         scenario with its own `[drives]`: at every sweep cell); the *Table 2* column is that \
+         cell's mechanical energy from the sweep (the number the Table-2 comparison shows: the \
+         mechanism as written, with a scenario's own drives its rotors included), the supply \
+         energy is computed with the drives' rotor inertia reflected into the proximal links. The mechanical *part* is \
          the signed net work Σ∫τω dt (zero on a horizontal rest-to-rest path): what the \
          accounting of Table 2 charges for braking appears here as the regeneration loss.",
     );
