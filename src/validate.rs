@@ -15,10 +15,10 @@
 //!    non-singular φ intervals;
 //! 4. `compare_with_paper` — the paper comparison, and the fitted paper machines
 //!    (`scenarios/fitted/`) compared the same way;
-//! 4b. `drive_studies` — each scenario's supply energy with its own `[drives]` or the bundled
+//! 5. `drive_studies` — each scenario's supply energy with its own `[drives]` or the bundled
 //!    drive set ([`DRIVE_SET`]), and the weighted and peak-limited splits against Rapier
 //!    (`agreement::drives`);
-//! 5. `assemble` — the report's sections from those results (the report renders, it does not
+//! 6. `assemble` — the report's sections from those results (the report renders, it does not
 //!    compute).
 
 use pkm_agreement::maps::{self, MapRun};
@@ -538,7 +538,7 @@ fn compare_with_paper(suite: &Suite, raw: &Raw) -> Paper {
 /// A scenario's name and its drive study (`None`: no drives).
 type DriveStudies = Vec<(String, Option<Result<agreement::drives::DriveStudy, Error>>)>;
 
-/// Stage 4b: every scenario's drive study, with its own `[drives]` or the bundled
+/// Stage 5: every scenario's drive study, with its own `[drives]` or the bundled
 /// [`DRIVE_SET`].
 fn drive_studies(scenarios: &[Scenario], raw: &Raw, progress: &dyn Progress) -> DriveStudies {
     progress.begin("drives", scenarios.len() as u64);
@@ -569,7 +569,7 @@ fn drives_section(studies: &DriveStudies) -> Result<Section, Error> {
     pkm_report::drives::drives_section(studies, checks)
 }
 
-/// Stage 5: the report from the computed results — one section per scenario, the orientation
+/// Stage 6: the report from the computed results — one section per scenario, the orientation
 /// claim, the paper comparison, the fitted machines, the optimum search. Its arguments are the
 /// results of the stages before it, one each.
 #[allow(clippy::too_many_arguments)]
