@@ -14,7 +14,7 @@
 //! actuated leg fed, scores two more splits: the copper-weighted split with unlike motors (the
 //! first actuator's winding resistance doubled: a per-actuator drive set) and the peak-limited
 //! split with a limit that binds (the first actuator rated at [`BINDING_FRACTION`] of its
-//! weighted-split peak). The fed leg is given that split's torque; the three motors must then
+//! weighted-split peak, the others unlimited). The fed leg is given that split's torque; the three motors must then
 //! supply that split's remaining torques, which are compared with the simulation's tolerances.
 
 use super::Check;
@@ -234,9 +234,15 @@ fn split_run(driven: &Scenario, mut drives: Drives, what: &str, fed: usize) -> S
             let leg = model.actuated_legs().next().unwrap_or(0);
             let p = series.iter().map(|t| t[leg].abs()).fold(0.0, f64::max);
             let rated = BINDING_FRACTION * p;
+            // Only actuator 1 limited: one limit on the one null-space line always has a
+            // split (the others' ratings could leave none on a fast path).
+            for a in &mut drives.actuators {
+                a.rated_torque = None;
+            }
             drives.actuators[0].rated_torque = Some(rated);
             setting.push_str(&format!(
-                "; actuator 1 rated {BINDING_FRACTION} × its weighted peak {p:.4} N·m"
+                "; actuator 1 rated {BINDING_FRACTION} × its weighted peak {p:.4} N·m, the \
+                 others unlimited"
             ));
             let series = model_drives::split_series(model, &traj, n, &drives)?;
             let reached = series.iter().map(|t| t[leg].abs()).fold(0.0, f64::max);
