@@ -15,7 +15,9 @@
 //!    non-singular φ intervals;
 //! 4. `compare_with_paper` — the paper comparison, and the fitted paper machines
 //!    (`scenarios/fitted/`) compared the same way;
-//! 5. `assemble` — the report's sections from those results (the report renders, it does not
+//! 5. `design_study` — when a design space is given, every design of it screened and its
+//!    Pareto front, with the reference machines placed on it (`pkm_explore::study::screen_all`);
+//! 6. `assemble` — the report's sections from those results (the report renders, it does not
 //!    compute).
 
 use pkm_agreement::maps::{self, MapRun};
@@ -53,6 +55,9 @@ pub struct ValidateOptions {
     /// The work a scenario may imply before it is refused ([`Limits::DEFAULT`] unless the user
     /// asks for more).
     pub limits: Limits,
+    /// A design space file (`spaces/*.toml`) screened into the report's design-study section
+    /// (`None`: no such section).
+    pub study: Option<PathBuf>,
 }
 
 /// The outcome of a validation run.
@@ -132,6 +137,8 @@ pub struct Suite {
     pub paper_table: EnergyTable,
     /// Where Table 2 came from, as the report names it (e.g. its path).
     pub paper_source: String,
+    /// The design space of the design-study section (`None`: no such section).
+    pub study: Option<pkm_explore::Space>,
 }
 
 impl Suite {
@@ -159,6 +166,7 @@ impl Suite {
             fitted,
             paper_table,
             paper_source: paper_source.into(),
+            study: None,
         })
     }
 
@@ -175,12 +183,18 @@ impl Suite {
         };
         let scenarios = load(&opts.scenarios)?;
         let fitted = load(&opts.fitted)?;
-        Suite::new(
+        let mut suite = Suite::new(
             scenarios,
             fitted,
             EnergyTable::load_csv(&opts.paper_table)?,
             opts.paper_table.display().to_string(),
-        )
+        )?;
+        suite.study = opts
+            .study
+            .as_ref()
+            .map(pkm_explore::Space::from_file)
+            .transpose()?;
+        Ok(suite)
     }
 }
 
@@ -216,14 +230,34 @@ pub fn validate_suite(
     let scored = score(&suite.scenarios, &raw, progress);
     let (maps, optima) = maps_and_optimum(&suite.scenarios, &raw, &settings, progress);
     let paper = compare_with_paper(suite, &raw);
+    let study = design_study(suite, progress)?;
     progress.begin("report", 1);
-    let report = assemble(suite, full, &settings, &raw, scored, maps, optima, &paper)?;
+    let mut report = assemble(suite, full, &settings, &raw, scored, maps, optima, &paper)?;
+    if let (Some(space), Some(st)) = (&suite.study, &study) {
+        let sec = pkm_report::explore::design_study_section(space, st)?;
+        report.sections.push(sec);
+    }
     let written = match out {
         Some(dir) => report.write(dir)?,
         None => Vec::new(),
     };
     progress.end();
     Ok(Validation { report, written })
+}
+
+/// Stage 5: the design space's screening, its front and the reference machines on it (`None`
+/// without a space).
+fn design_study(
+    suite: &Suite,
+    progress: &dyn Progress,
+) -> Result<Option<pkm_explore::study::Study>, Error> {
+    let Some(space) = &suite.study else {
+        return Ok(None);
+    };
+    progress.begin("design study", 1);
+    let st = pkm_explore::study::screen_all(space)?;
+    progress.end();
+    Ok(Some(st))
 }
 
 /// One sweep cell's result, or why the cell failed.

@@ -32,6 +32,7 @@ fn opts(scenarios: &[&str], out: &Path) -> ValidateOptions {
         full: false,
         write: true,
         limits: Default::default(),
+        study: None,
     }
 }
 

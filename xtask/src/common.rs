@@ -19,6 +19,9 @@ pub enum Outcome {
 /// Folder of the fitted paper machines written by `cargo xtask calibrate`.
 pub const FITTED_DIR: &str = "scenarios/fitted";
 
+/// The bundled design space, screened into the default suite's report.
+pub const BUNDLED_SPACE: &str = "spaces/paper_machines.toml";
+
 static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
 
 /// Prints one line on stdout. When the reader has gone (`… | head`), printing stops quietly and

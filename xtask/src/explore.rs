@@ -3,8 +3,9 @@
 
 use crate::common::Outcome;
 use anyhow::{bail, Result};
+use pkm_explore::results::Format;
 use pkm_explore::{shard, MergeOptions, ShardId, Space};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `explore`.
 #[derive(clap::Args)]
@@ -34,6 +35,9 @@ pub struct Args {
     /// Front designs to validate fully (default: the space's `validation.designs`).
     #[arg(long)]
     validate: Option<usize>,
+    /// Results file format: `parquet` (results.parquet) or `csv` (results.csv).
+    #[arg(long, default_value = "parquet")]
+    format: String,
 }
 
 #[derive(clap::Subcommand)]
@@ -54,10 +58,49 @@ struct MergeArgs {
     /// Front designs to validate fully (default: the space's `validation.designs`).
     #[arg(long)]
     validate: Option<usize>,
+    /// Results file format: `parquet` (results.parquet) or `csv` (results.csv).
+    #[arg(long, default_value = "parquet")]
+    format: String,
+}
+
+/// The full validation of one front design (`pkm_harness::validate` on its scenario file, its
+/// report written into `out`), as a one-line verdict.
+fn validate_front_design(scenario: &Path, paper_table: &Path, out: &Path) -> String {
+    let opts = pkm_harness::ValidateOptions {
+        scenarios: vec![scenario.to_path_buf()],
+        out: out.to_path_buf(),
+        paper_table: paper_table.to_path_buf(),
+        fitted: Vec::new(),
+        full: false,
+        write: true,
+        limits: Default::default(),
+        study: None,
+    };
+    match pkm_harness::validate(&opts, &pkm_harness::report::Silent) {
+        Ok(v) => {
+            let checks = v.report.checks();
+            let failed: Vec<&str> = checks
+                .iter()
+                .filter(|c| !c.passed())
+                .map(|c| c.name.as_str())
+                .collect();
+            if failed.is_empty() {
+                format!("passed ({} checks)", checks.len())
+            } else {
+                format!(
+                    "failed ({} of {} checks: {})",
+                    failed.len(),
+                    checks.len(),
+                    failed.join("; ")
+                )
+            }
+        }
+        Err(e) => format!("error: {e}"),
+    }
 }
 
 fn merge(out: &std::path::Path, opts: &MergeOptions) -> Result<Outcome> {
-    let m = pkm_explore::merge(out, opts)?;
+    let m = pkm_explore::merge(out, opts, &validate_front_design)?;
     let st = &m.study;
     println!(
         "{} designs, {} feasible, front of {}: {}",
@@ -90,12 +133,14 @@ pub fn run(a: Args) -> Result<Outcome> {
         let opts = MergeOptions {
             space: m.space,
             validate: m.validate,
+            format: Format::parse(&m.format)?,
         };
         return merge(&m.out, &opts);
     }
     let (Some(space_path), Some(out)) = (a.space, a.out) else {
         bail!("explore: give --space FILE and --out DIR (or `explore merge --out DIR`)");
     };
+    let format = Format::parse(&a.format)?;
     let mut space = Space::from_file(&space_path)?;
     if let Some(n) = a.designs {
         if n == 0 {
@@ -128,6 +173,7 @@ pub fn run(a: Args) -> Result<Outcome> {
         let opts = MergeOptions {
             space: Some(space_path),
             validate: a.validate,
+            format,
         };
         return merge(&out, &opts);
     }

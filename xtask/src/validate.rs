@@ -137,6 +137,9 @@ fn run_claimed(a: Args, limits: &Limits) -> Result<Outcome> {
     } else {
         Vec::new()
     };
+    // The bundled suite's report carries the bundled design space's study.
+    let study = (a.scenarios.is_empty() && Path::new(common::BUNDLED_SPACE).is_file())
+        .then(|| PathBuf::from(common::BUNDLED_SPACE));
     let scenarios = common::resolve("--scenario", &a.scenarios)?;
     // Load everything once before the work, so that bad input (a name, a limit, a duplicate)
     // is refused at once.
@@ -157,6 +160,7 @@ fn run_claimed(a: Args, limits: &Limits) -> Result<Outcome> {
         full: a.full,
         write: true,
         limits: *limits,
+        study,
     };
     let t0 = std::time::Instant::now();
     let bars = Bars(Mutex::new(None));

@@ -11,6 +11,37 @@ use pkm_model::error::Error;
 use pkm_scenario::tables::fmt;
 use std::path::Path;
 
+/// Format of the merged results file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Format {
+    /// Apache Parquet (`results.parquet`), the default.
+    #[default]
+    Parquet,
+    /// CSV (`results.csv`).
+    Csv,
+}
+
+impl Format {
+    /// Parses `parquet` or `csv`.
+    pub fn parse(s: &str) -> Result<Self, Error> {
+        match s {
+            "parquet" => Ok(Format::Parquet),
+            "csv" => Ok(Format::Csv),
+            _ => Err(Error::Invalid(format!(
+                "--format `{s}`: expected `parquet` or `csv`"
+            ))),
+        }
+    }
+
+    /// The results file's name.
+    pub fn results_file(self) -> &'static str {
+        match self {
+            Format::Parquet => "results.parquet",
+            Format::Csv => "results.csv",
+        }
+    }
+}
+
 /// A screened design.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {

@@ -1,6 +1,7 @@
 //! The study's results from its merged rows: the Pareto front, the shortcut's measured error,
-//! the reference machines, the front's full validation, and the files written for a person
-//! (`results.csv`, `front.csv`, `front/*.toml`, `summary.md`, `front.svg`).
+//! the reference machines and where each stands against the front, the front's scenario files,
+//! and their full validation through a [`FrontValidator`] the caller gives (the validation
+//! pipeline sits above this crate).
 
 use crate::design::{self, Design};
 use crate::pareto;
@@ -35,6 +36,23 @@ impl ShortcutError {
     }
 }
 
+/// Where a reference machine stands against the study's feasible designs.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Standing {
+    /// No feasible design dominates it (it is on or beyond the front).
+    NonDominated,
+    /// Dominated: `count` front designs dominate it; `by` (an index into the rows) is the one
+    /// of least energy among them.
+    Dominated {
+        /// Row index of the dominating front design of least energy.
+        by: usize,
+        /// How many front designs dominate it.
+        count: usize,
+    },
+    /// It fails the space's constraints (the screening's code), so it is not compared.
+    Infeasible(&'static str),
+}
+
 /// A reference machine screened like the designs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reference {
@@ -44,6 +62,8 @@ pub struct Reference {
     pub path: PathBuf,
     /// The screening's verdict.
     pub outcome: Outcome,
+    /// Where it stands against the front (set by [`place_references`]).
+    pub standing: Standing,
 }
 
 /// A front design's full validation.
@@ -139,20 +159,77 @@ pub fn shortcut_errors(space: &Space, rows: &[Row]) -> Result<Vec<ShortcutError>
         .collect()
 }
 
-/// The reference machines, screened by the space's shortcut at their written φ and δ.
-pub fn references(space: &Space) -> Result<Vec<Reference>, Error> {
-    space
+/// The reference machines, screened by the space's shortcut at their written φ and δ, each on
+/// its own scenario's path, and placed against the front of `rows`.
+pub fn references(space: &Space, rows: &[Row], front: &[usize]) -> Result<Vec<Reference>, Error> {
+    let mut refs = space
         .references
         .iter()
         .map(|p| {
             let sc = Scenario::from_file(p)?;
+            let outcome = screen::screen(space, &sc);
             Ok(Reference {
                 name: sc.name.clone(),
                 path: p.clone(),
-                outcome: screen::screen(space, &sc),
+                outcome,
+                standing: Standing::NonDominated,
             })
         })
-        .collect()
+        .collect::<Result<Vec<_>, Error>>()?;
+    place_references(space, rows, front, &mut refs);
+    Ok(refs)
+}
+
+/// Sets each reference's [`Standing`]: a point dominated by some feasible design is dominated by
+/// a front design, so checking the front is enough.
+pub fn place_references(space: &Space, rows: &[Row], front: &[usize], refs: &mut [Reference]) {
+    for r in refs.iter_mut() {
+        r.standing = match &r.outcome {
+            Outcome::Infeasible { code, .. } => Standing::Infeasible(code),
+            Outcome::Feasible(s) => {
+                let me = objectives(space, s);
+                // `front` is sorted by increasing energy: the first dominating one has least.
+                let by: Vec<usize> = front
+                    .iter()
+                    .copied()
+                    .filter(|&i| {
+                        rows[i]
+                            .screened
+                            .as_ref()
+                            .is_some_and(|d| pareto::dominates(&objectives(space, d), &me))
+                    })
+                    .collect();
+                match by.first() {
+                    Some(&first) => Standing::Dominated {
+                        by: first,
+                        count: by.len(),
+                    },
+                    None => Standing::NonDominated,
+                }
+            }
+        };
+    }
+}
+
+/// Screens every design of `space` in this process (rayon over the designs, rows in design
+/// order) and derives the study without the full validation: the front, the shortcut's
+/// error and the reference machines placed against the front.
+pub fn screen_all(space: &Space) -> Result<Study, Error> {
+    let designs = design::designs(space, 0..space.designs)?;
+    let rows: Vec<Row> = designs
+        .par_iter()
+        .map(|d| results::screen_design(space, d))
+        .collect();
+    let front = front(space, &rows);
+    let shortcut = shortcut_errors(space, &rows)?;
+    let references = references(space, &rows, &front)?;
+    Ok(Study {
+        rows,
+        front,
+        shortcut,
+        references,
+        validated: Vec::new(),
+    })
 }
 
 /// Which front designs (positions in `front`) are validated: up to `k`, evenly spread along the
@@ -184,7 +261,12 @@ fn front_file(space: &Space, row: &Row) -> Result<String, Error> {
     ))
 }
 
-/// Writes `front/*.toml` and runs `pkm_harness::validate` on the picked ones (each into
+/// The full validation of one front design: given its scenario file, the paper's Table 2 and
+/// the folder to write its report into, a one-line verdict (`passed (n checks)`,
+/// `failed (…)` or `error: …`). The validation pipeline, above this crate, provides it.
+pub type FrontValidator<'a> = &'a dyn Fn(&Path, &Path, &Path) -> String;
+
+/// Writes `front/*.toml` and runs `validator` on the picked ones (each into
 /// `validation/<name>/`).
 pub fn write_and_validate_front(
     space: &Space,
@@ -192,6 +274,7 @@ pub fn write_and_validate_front(
     front: &[usize],
     validate: usize,
     out: &Path,
+    validator: FrontValidator<'_>,
 ) -> Result<Vec<Validated>, Error> {
     let dir = out.join("front");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
@@ -205,37 +288,8 @@ pub fn write_and_validate_front(
     let mut out_v = Vec::new();
     for k in validation_picks(front.len(), validate) {
         let (i, name, path) = &files[k];
-        let opts = pkm_harness::ValidateOptions {
-            scenarios: vec![path.clone()],
-            out: out.join("validation").join(name),
-            paper_table: space.paper_table.clone(),
-            fitted: Vec::new(),
-            full: false,
-            write: true,
-            limits: Default::default(),
-        };
         let t0 = std::time::Instant::now();
-        let verdict = match pkm_harness::validate(&opts, &pkm_harness::report::Silent) {
-            Ok(v) => {
-                let checks = v.report.checks();
-                let failed: Vec<&str> = checks
-                    .iter()
-                    .filter(|c| !c.passed())
-                    .map(|c| c.name.as_str())
-                    .collect();
-                if failed.is_empty() {
-                    format!("passed ({} checks)", checks.len())
-                } else {
-                    format!(
-                        "failed ({} of {} checks: {})",
-                        failed.len(),
-                        checks.len(),
-                        failed.join("; ")
-                    )
-                }
-            }
-            Err(e) => format!("error: {e}"),
-        };
+        let verdict = validator(path, &space.paper_table, &out.join("validation").join(name));
         out_v.push(Validated {
             design: rows[*i].design,
             verdict,

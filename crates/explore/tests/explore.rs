@@ -8,6 +8,12 @@ use pkm_explore::{merge, MergeOptions, Space};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// Front validations are run by the pipeline above this crate (root `tests/explore_front.rs`);
+/// here a validator that must not be called.
+fn no_validation(_: &Path, _: &Path, _: &Path) -> String {
+    panic!("no front design is validated in these tests")
+}
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
@@ -111,7 +117,7 @@ fn merged_shards_equal_the_single_run_byte_for_byte() {
     for n in [1usize, 3, 4] {
         let out = tmp.path().join(format!("out{n}"));
         run_split(&space, &out, n);
-        let m = merge(&out, &opts).expect("merge");
+        let m = merge(&out, &opts, &no_validation).expect("merge");
         assert_eq!(m.study.rows.len(), 40);
         assert!(!m.study.front.is_empty(), "a front");
         assert_eq!(
@@ -121,7 +127,8 @@ fn merged_shards_equal_the_single_run_byte_for_byte() {
         );
         trees.push(tree(&out, "shards"));
     }
-    assert!(trees[0].contains_key("results.csv") && trees[0].contains_key("front.svg"));
+    assert!(trees[0].contains_key("results.parquet") && trees[0].contains_key("front.svg"));
+    assert!(!trees[0].contains_key("results.csv"), "CSV only when asked");
     assert!(trees[0].keys().any(|k| k.starts_with("front/")));
     assert_eq!(trees[0], trees[1]);
     assert_eq!(trees[0], trees[2]);
@@ -209,7 +216,7 @@ fn merge_refuses_missing_and_foreign_shards_and_writes_nothing() {
     let out = tmp.path().join("out");
     shard::run_shard(&a, ShardId::new(0, 3, "t").expect("id"), &out).expect("run");
     shard::run_shard(&a, ShardId::new(2, 3, "t").expect("id"), &out).expect("run");
-    let e = merge(&out, &MergeOptions::default()).expect_err("missing shard");
+    let e = merge(&out, &MergeOptions::default(), &no_validation).expect_err("missing shard");
     assert!(e.to_string().contains("missing (index 1)"), "{e}");
     // Shard 1 from a different space in the same folder: the run itself refuses it.
     let e = shard::run_shard(&b, ShardId::new(0, 3, "t").expect("id"), &out).expect_err("other");
@@ -225,9 +232,11 @@ fn merge_refuses_missing_and_foreign_shards_and_writes_nothing() {
         )
         .expect("copy");
     }
-    let e = merge(&out, &MergeOptions::default()).expect_err("foreign shard");
+    let e = merge(&out, &MergeOptions::default(), &no_validation).expect_err("foreign shard");
     assert!(e.to_string().contains("another space"), "{e}");
-    assert!(!out.join("results.csv").exists() && !out.join("summary.md").exists());
+    for f in ["results.parquet", "results.csv", "summary.md", "front.csv"] {
+        assert!(!out.join(f).exists(), "{f} written by a refused merge");
+    }
 }
 
 /// With every period evaluated at the template's own step, the shortcut is the full path: the
@@ -308,28 +317,75 @@ fn bad_space_files_are_one_line_errors_naming_file_and_field() {
     assert_eq!(cases.len(), 11);
 }
 
-/// The front's designs are scenario files `validate` accepts: one is run through the full
-/// validation and its report written.
+/// The Parquet results read back by the parquet crate's own reader hold the CSV's columns
+/// (same names, units included) and the CSV's values bit for bit, nulls where the CSV is empty;
+/// a second merge writes the same bytes.
 #[test]
-fn front_design_runs_through_the_full_validation() {
+fn parquet_results_read_back_equal_the_csv() {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::Field;
     let tmp = tempfile::tempdir().expect("tmp");
-    let space = Space::from_file(write_space(tmp.path(), &space_text(PARAMS, ""))).expect("space");
+    // A wide φ range makes some designs unreachable: rows with null measures.
+    let params = "base_radius = [0.5, 1.2]\nplatform_radius = [0.06, 0.14]\nphi_deg = [0.0, 90.0]";
+    let space = Space::from_file(write_space(tmp.path(), &space_text(params, ""))).expect("space");
     let out = tmp.path().join("out");
-    run_split(&space, &out, 1);
-    let opts = MergeOptions {
-        space: None,
-        validate: Some(1),
+    run_split(&space, &out, 2);
+    let csv_opts = MergeOptions {
+        format: pkm_explore::results::Format::Csv,
+        ..MergeOptions::default()
     };
-    let m = merge(&out, &opts).expect("merge");
-    assert_eq!(m.study.validated.len(), 1);
-    let v = &m.study.validated[0];
-    assert!(!v.verdict.starts_with("error"), "{}", v.verdict);
-    let name = design::scenario_name("t", v.design);
-    assert!(out
-        .join("validation")
-        .join(&name)
-        .join("README.md")
-        .is_file());
-    let summary = std::fs::read_to_string(out.join("summary.md")).expect("summary");
-    assert!(summary.contains(&v.verdict));
+    merge(&out, &csv_opts, &no_validation).expect("csv merge");
+    merge(&out, &MergeOptions::default(), &no_validation).expect("parquet merge");
+    let pq = std::fs::read(out.join("results.parquet")).expect("parquet");
+    merge(&out, &MergeOptions::default(), &no_validation).expect("again");
+    assert_eq!(
+        std::fs::read(out.join("results.parquet")).expect("again"),
+        pq
+    );
+
+    let mut csv = csv::Reader::from_path(out.join("results.csv")).expect("csv");
+    let header: Vec<String> = csv
+        .headers()
+        .expect("header")
+        .iter()
+        .map(String::from)
+        .collect();
+    let records: Vec<csv::StringRecord> = csv.records().map(|r| r.expect("record")).collect();
+    let reader =
+        SerializedFileReader::new(std::fs::File::open(out.join("results.parquet")).expect("open"))
+            .expect("parquet reader");
+    assert_eq!(reader.metadata().file_metadata().num_rows(), 40);
+    let (mut cells, mut nulls) = (0usize, 0usize);
+    let rows = reader.get_row_iter(None).expect("rows");
+    let mut n = 0;
+    for (row, rec) in rows.zip(&records) {
+        let row = row.expect("row");
+        let cols: Vec<(&String, &Field)> = row.get_column_iter().collect();
+        assert_eq!(cols.len(), header.len());
+        for ((name, field), (h, text)) in cols.iter().zip(header.iter().zip(rec.iter())) {
+            assert_eq!(*name, h);
+            match field {
+                Field::Null => {
+                    assert_eq!(text, "", "{h}");
+                    nulls += 1;
+                }
+                Field::Double(v) => {
+                    let c: f64 = text.parse().expect("number");
+                    assert_eq!(v.to_bits(), c.to_bits(), "{h}: {v} vs {text}");
+                }
+                Field::Long(v) => assert_eq!(v.to_string(), text, "{h}"),
+                Field::Str(v) => assert_eq!(v, text, "{h}"),
+                other => panic!("{h}: unexpected {other:?}"),
+            }
+            cells += 1;
+        }
+        n += 1;
+    }
+    assert_eq!(n, records.len());
+    assert_eq!(cells, 40 * header.len());
+    assert!(header.iter().any(|h| h == "energy_no_regeneration_j"));
+    assert!(
+        nulls > 0,
+        "no unmeasured row: the null path was not checked"
+    );
 }

@@ -162,6 +162,9 @@ pub fn validate<'py>(
         full,
         write,
         limits: Default::default(),
+        study: Some(Path::new("spaces/paper_machines.toml"))
+            .filter(|p| default_suite && p.is_file())
+            .map(Path::to_path_buf),
     };
     let v = py
         .detach(|| pkm_harness::validate(&opts, &Silent))

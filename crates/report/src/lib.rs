@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 
 pub mod calibration;
 pub mod engines;
+pub mod explore;
 pub mod markdown;
 pub mod plots;
 pub mod provenance;
