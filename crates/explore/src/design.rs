@@ -32,7 +32,16 @@ pub fn designs(space: &Space, range: std::ops::Range<usize>) -> Result<Vec<Desig
                 .ranges
                 .iter()
                 .zip(u)
-                .map(|(r, u)| (r.param, r.low + u * (r.high - r.low)))
+                .map(|(r, u)| {
+                    let v = r.low + u * (r.high - r.low);
+                    // A whole-valued parameter takes the code whose cell holds the point.
+                    let v = if r.param.discrete() {
+                        v.floor().clamp(r.low, r.high - 1.0)
+                    } else {
+                        v
+                    };
+                    (r.param, v)
+                })
                 .collect();
             Ok(Design { index: i, values })
         })
@@ -137,6 +146,16 @@ fn apply(t: &mut toml::Table, param: Param, v: f64) -> Result<(), Error> {
         }
         Param::PhiDeg => {
             table_mut(t, "trajectory")?.insert("phi_deg".into(), Value::Float(v));
+        }
+        Param::WorkingModes => {
+            let code = v as u32;
+            for (k, leg) in legs_mut(t)?.iter_mut().enumerate() {
+                let leg = leg
+                    .as_table_mut()
+                    .ok_or_else(|| Error::Invalid("template: a leg is not a table".into()))?;
+                let branch = if code >> k & 1 == 1 { -1 } else { 1 };
+                leg.insert("branch".into(), Value::Integer(branch));
+            }
         }
         Param::Delta => {
             for leg in legs_mut(t)?.iter_mut() {

@@ -28,17 +28,22 @@ pub enum Param {
     PhiDeg,
     /// Offset δ of every guide (m), eq. (10).
     Delta,
+    /// Working mode of every leg (eq. 5's ±, the elbow's side), as one code: bit `k` set puts
+    /// leg `k`'s elbow on the clockwise side (`branch = -1`), clear on the counter-clockwise
+    /// side (`branch = 1`). Sampled uniformly over the `2ⁿ` codes of `n` legs.
+    WorkingModes,
 }
 
 impl Param {
     /// Every parameter, in design order.
-    pub const ALL: [Param; 6] = [
+    pub const ALL: [Param; 7] = [
         Param::BaseRadius,
         Param::PlatformRadius,
         Param::ProximalLength,
         Param::DistalLength,
         Param::PhiDeg,
         Param::Delta,
+        Param::WorkingModes,
     ];
 
     /// The key in a space file's `[parameters]`.
@@ -50,6 +55,7 @@ impl Param {
             Param::DistalLength => "distal_length",
             Param::PhiDeg => "phi_deg",
             Param::Delta => "delta",
+            Param::WorkingModes => "working_modes",
         }
     }
 
@@ -62,11 +68,18 @@ impl Param {
             Param::DistalLength => "distal_length_m",
             Param::PhiDeg => "phi_deg",
             Param::Delta => "delta_m",
+            Param::WorkingModes => "working_mode_code_1",
         }
     }
 
     fn parse(s: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|p| p.name() == s)
+    }
+
+    /// Whether the parameter takes whole values only (a design's value is the floor of its
+    /// point in `[low, high)`).
+    pub fn discrete(self) -> bool {
+        self == Param::WorkingModes
     }
 }
 
@@ -377,6 +390,10 @@ fn parse_ranges(
                 format!("unknown parameter (known: {})", known.join(", ")),
             )
         })?;
+        if param == Param::WorkingModes {
+            ranges.push(working_modes_range(value, sc).map_err(|r| err(&field, r))?);
+            continue;
+        }
         let pair: Option<Vec<f64>> = value.as_array().map(|a| {
             a.iter()
                 .filter_map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
@@ -409,6 +426,24 @@ fn parse_ranges(
         return Err(err("parameters", "too many parameters".into()));
     }
     Ok(ranges)
+}
+
+/// `working_modes = "all"`: every code `0..2ⁿ` of the template's `n` legs.
+fn working_modes_range(value: &toml::Value, sc: &Scenario) -> Result<Range, String> {
+    if value.as_str() != Some("all") {
+        return Err(format!(
+            "`{value}`: the only choice is \"all\" (every leg in either working mode)"
+        ));
+    }
+    let n = sc.mechanism.legs.len();
+    if !(1..=16).contains(&n) {
+        return Err(format!("the template has {n} legs: need 1 to 16"));
+    }
+    Ok(Range {
+        param: Param::WorkingModes,
+        low: 0.0,
+        high: (1u32 << n) as f64,
+    })
 }
 
 /// Whether the template can take `param` (its lower end `low` checks the sign of lengths).
@@ -446,6 +481,7 @@ fn check_template_takes(param: Param, low: f64, sc: &Scenario) -> Result<(), Str
                     .into(),
             ),
         },
+        Param::WorkingModes => Ok(()),
         Param::Delta => {
             if m.n_guides() == 0 {
                 Err(format!("the template `{}` has no guide to offset", sc.name))

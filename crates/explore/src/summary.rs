@@ -82,7 +82,12 @@ pub fn markdown(space: &Space, st: &Study) -> String {
             crate::design::scenario_name(&space.name, r.design),
             r.values
                 .iter()
-                .map(|&x| format!("{x:.4}"))
+                .zip(&space.ranges)
+                .map(|(&x, range)| if range.param.discrete() {
+                    format!("{x}")
+                } else {
+                    format!("{x:.4}")
+                })
                 .collect::<Vec<_>>()
                 .join(" | "),
             sc.map(|s| sig(s.energy[acc.index()])).unwrap_or_default(),

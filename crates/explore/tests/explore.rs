@@ -306,6 +306,10 @@ fn bad_space_files_are_one_line_errors_naming_file_and_field() {
             "sampling.designs",
         ),
         (space_text(PARAMS, "colour = 1"), "colour"),
+        (
+            space_text("working_modes = [0, 3]", ""),
+            "parameters.working_modes",
+        ),
     ];
     for (text, field) in &cases {
         let p = write_space(tmp.path(), text);
@@ -314,7 +318,7 @@ fn bad_space_files_are_one_line_errors_naming_file_and_field() {
         assert!(e.contains(&format!("`{field}`")), "{field}: {e}");
         assert!(!e.contains('\n'), "{e}");
     }
-    assert_eq!(cases.len(), 11);
+    assert_eq!(cases.len(), 12);
 }
 
 /// The Parquet results read back by the parquet crate's own reader hold the CSV's columns
@@ -388,4 +392,67 @@ fn parquet_results_read_back_equal_the_csv() {
         nulls > 0,
         "no unmeasured row: the null path was not checked"
     );
+}
+
+/// `working_modes = "all"`: each design's code is a whole number in `[0, 2³)`, the codes are
+/// spread over the sample, and the loaded scenario's legs carry the code's working modes (bit
+/// k set: leg k's elbow on the clockwise side). Flipping one leg's mode moves its elbow to the
+/// mirror image across the line from base to platform joint, leaving the platform pose and the
+/// leg's distal joint where they were.
+#[test]
+fn working_modes_vary_each_legs_elbow() {
+    use pkm_model::mechanism::Branch;
+    let tmp = tempfile::tempdir().expect("tmp");
+    let params = "phi_deg = [0.0, 30.0]\nworking_modes = \"all\"";
+    let space = Space::from_file(write_space(tmp.path(), &space_text(params, ""))).expect("space");
+    let designs = design::designs(&space, 0..40).expect("designs");
+    let mut seen = [0usize; 8];
+    for d in &designs {
+        let (p, code) = *d.values.last().expect("mode value");
+        assert_eq!(p, pkm_explore::space::Param::WorkingModes);
+        assert!(code.fract() == 0.0 && (0.0..8.0).contains(&code), "{code}");
+        seen[code as usize] += 1;
+        let (_, sc) = design::scenario(&space, d).expect("scenario");
+        for (k, leg) in sc.mechanism.legs.iter().enumerate() {
+            let want = if (code as u32) >> k & 1 == 1 {
+                Branch::Negative
+            } else {
+                Branch::Positive
+            };
+            assert_eq!(leg.branch, want, "design {} leg {k}", d.index);
+        }
+    }
+    assert!(
+        seen.iter().all(|&n| n >= 2),
+        "codes unevenly spread: {seen:?}"
+    );
+    // The elbow of a flipped leg: the mirror image across A→B, at the same pose.
+    let d0 = designs
+        .iter()
+        .find(|d| d.values.last().map(|v| v.1) == Some(0.0))
+        .expect("code 0");
+    let mut d1 = d0.clone();
+    if let Some(last) = d1.values.last_mut() {
+        last.1 = 1.0;
+    }
+    let (_, s0) = design::scenario(&space, d0).expect("scenario");
+    let (_, s1) = design::scenario(&space, &d1).expect("scenario");
+    let pose = s0.trajectory.build().expect("path").segments[0].start;
+    let mut elbows = Vec::new();
+    for sc in [&s0, &s1] {
+        let m = &sc.mechanism;
+        let mut data = pkm_model::data::Data::new(m);
+        pkm_model::kinematics::position(m, &mut data, &pose).expect("reachable");
+        let l = &data.legs[0];
+        elbows.push((l.base, l.elbow, l.joint_b));
+    }
+    let ((a, e0, b), (a1, e1, b1)) = (elbows[0], elbows[1]);
+    assert!((a - a1).norm() < 1e-12 && (b - b1).norm() < 1e-12);
+    let u = (b - a).normalize();
+    let mirror = |p: nalgebra::Vector2<f64>| {
+        let r = p - a;
+        a + 2.0 * r.dot(&u) * u - r
+    };
+    assert!((mirror(e0) - e1).norm() < 1e-9, "{e0} vs {e1}");
+    assert!((e0 - e1).norm() > 1e-3, "the elbow did not move");
 }
