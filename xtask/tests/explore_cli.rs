@@ -55,6 +55,9 @@ fn assert_bad(o: &Output, needle: &str) {
     assert!(lines[0].contains(needle), "want `{needle}`: {err}");
 }
 
+/// A bad-input case: the space file, extra flags, environment, and what the error must say.
+type Case<'a> = (PathBuf, Vec<&'a str>, Vec<(&'a str, &'a str)>, &'a str);
+
 const OK: &str = "base_radius = [0.45, 0.55]\nphi_deg = [0.0, 30.0]";
 
 #[test]
@@ -62,7 +65,7 @@ fn bad_spaces_and_shards_exit_2_with_one_line_and_write_nothing() {
     let tmp = tempfile::tempdir().expect("tmp");
     let d = tmp.path();
     let good = space(d, "good.toml", "prrr_2rrr.toml", OK, "");
-    let cases: Vec<(PathBuf, Vec<&str>, Vec<(&str, &str)>, &str)> = vec![
+    let cases: Vec<Case> = vec![
         (
             space(
                 d,
