@@ -2,8 +2,9 @@
 //! scenario it stands for — the template's TOML with the varied fields rewritten, so a front
 //! design written to disk is exactly the machine the screening evaluated.
 
+use crate::lhs::LatinHypercube;
 use crate::sobol::Sobol;
-use crate::space::{Param, Space};
+use crate::space::{Method, Param, Space};
 use pkm_model::error::Error;
 use pkm_scenario::Scenario;
 use std::path::Path;
@@ -19,15 +20,49 @@ pub struct Design {
     pub values: Vec<(Param, f64)>,
 }
 
-/// The designs `range` of `space` (Sobol point `i` scaled onto the ranges).
+/// The unit-cube point of design `i` under the space's sampling method.
+enum Sampler {
+    Sobol(Sobol),
+    Lhs(LatinHypercube),
+}
+
+impl Sampler {
+    fn new(space: &Space) -> Result<Self, Error> {
+        let bad = || {
+            Error::Invalid(format!(
+                "{}: cannot sample this space",
+                space.path.display()
+            ))
+        };
+        Ok(match space.method {
+            Method::Sobol => {
+                Sampler::Sobol(Sobol::new(space.ranges.len(), space.seed).ok_or_else(bad)?)
+            }
+            Method::LatinHypercube => Sampler::Lhs(
+                LatinHypercube::new(space.ranges.len(), space.designs as u64, space.seed)
+                    .ok_or_else(bad)?,
+            ),
+        })
+    }
+
+    fn point(&self, i: usize) -> Result<Vec<f64>, Error> {
+        match self {
+            Sampler::Sobol(s) => {
+                let index = u32::try_from(i)
+                    .map_err(|_| Error::Invalid(format!("design index {i} beyond 2³²")))?;
+                Ok(s.point(index))
+            }
+            Sampler::Lhs(l) => Ok(l.point(i as u64)),
+        }
+    }
+}
+
+/// The designs `range` of `space` (point `i` of its sample scaled onto the ranges).
 pub fn designs(space: &Space, range: std::ops::Range<usize>) -> Result<Vec<Design>, Error> {
-    let sobol = Sobol::new(space.ranges.len(), space.seed)
-        .ok_or_else(|| Error::Invalid(format!("{}: too many parameters", space.path.display())))?;
+    let sampler = Sampler::new(space)?;
     range
         .map(|i| {
-            let index = u32::try_from(i)
-                .map_err(|_| Error::Invalid(format!("design index {i} beyond 2³²")))?;
-            let u = sobol.point(index);
+            let u = sampler.point(i)?;
             let values = space
                 .ranges
                 .iter()

@@ -1,7 +1,7 @@
 //! # pkm-explore
 //!
 //! Design studies over a geometry space (`spaces/*.toml`): a deterministic scrambled Sobol
-//! sample of the space ([`sobol`], [`design`]), a fast analytic screening of every design by a
+//! or Latin-hypercube sample of the space ([`sobol`], [`lhs`], [`design`]), a fast analytic screening of every design by a
 //! path shortcut whose error is measured ([`screen`]), the Pareto front ([`pareto`]), the
 //! reference machines placed against it, and the front's designs written as scenario files for
 //! their full validation ([`study`]), which the caller runs (a [`study::FrontValidator`]).
@@ -20,6 +20,7 @@
 //! collision sweep itself, and writes only through `tables::write_atomic`.
 
 pub mod design;
+pub mod lhs;
 pub mod pareto;
 pub mod parquet_out;
 pub mod results;

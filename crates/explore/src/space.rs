@@ -103,6 +103,26 @@ impl Objective {
     }
 }
 
+/// How the designs are sampled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Owen-scrambled Sobol sequence ([`crate::sobol`]): design `i` independent of the count.
+    Sobol,
+    /// Latin hypercube ([`crate::lhs`]): one design per interval of every parameter; design
+    /// `i` depends on the design count.
+    LatinHypercube,
+}
+
+impl Method {
+    /// The name in a space file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Sobol => "sobol",
+            Method::LatinHypercube => "latin_hypercube",
+        }
+    }
+}
+
 /// A parameter and its closed range `[low, high]` (the parameter's unit).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Range {
@@ -147,7 +167,9 @@ pub struct Space {
     pub ranges: Vec<Range>,
     /// Number of designs sampled.
     pub designs: usize,
-    /// Scramble seed of the Sobol sequence.
+    /// Sampling method.
+    pub method: Method,
+    /// Scramble seed of the sample.
     pub seed: u64,
     /// Objectives, in file order.
     pub objectives: Vec<Objective>,
@@ -285,12 +307,16 @@ impl Space {
             .map_err(|e| err("template", format!("{}: {e}", template_path.display())))?;
         let ranges = parse_ranges(&raw.parameters, &scenario, &err)?;
         let sampling = &raw.sampling;
-        if sampling.method != "sobol" {
-            return Err(err(
-                "sampling.method",
-                format!("`{}`: the only method is \"sobol\"", sampling.method),
-            ));
-        }
+        let method = match sampling.method.as_str() {
+            "sobol" => Method::Sobol,
+            "latin_hypercube" => Method::LatinHypercube,
+            m => {
+                return Err(err(
+                    "sampling.method",
+                    format!("`{m}`: known methods are \"sobol\" and \"latin_hypercube\""),
+                ))
+            }
+        };
         if !(1..=1_000_000_000).contains(&sampling.designs) {
             return Err(err(
                 "sampling.designs",
@@ -356,6 +382,7 @@ impl Space {
             scenario,
             ranges,
             designs: sampling.designs as usize,
+            method,
             seed: sampling.seed as u64,
             objectives,
             accounting,

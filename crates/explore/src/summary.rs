@@ -29,8 +29,8 @@ pub fn markdown(space: &Space, st: &Study) -> String {
     codes.sort();
     let mut s = format!("# Design study `{}`\n\n", space.name);
     s += &format!(
-        "Space `{}` (hash `{}`), template `{}`. {} designs (scrambled Sobol, seed {}); energy under the `{}` accounting.\n\n",
-        space.path.display(), space.hash, space.scenario.name, st.rows.len(), space.seed, acc.name()
+        "Space `{}` (hash `{}`), template `{}`. {} designs (`{}` sample, seed {}); energy under the `{}` accounting.\n\n",
+        space.path.display(), space.hash, space.scenario.name, st.rows.len(), space.method.name(), space.seed, acc.name()
     );
     s += "| parameter | low | high |\n|---|---|---|\n";
     for r in &space.ranges {

@@ -87,9 +87,29 @@ fn run_split(space: &Space, out: &Path, n: usize) {
 
 #[test]
 fn designs_are_the_same_in_any_split() {
+    for method in ["sobol", "latin_hypercube"] {
+        designs_in_any_split(method);
+    }
+}
+
+fn designs_in_any_split(method: &str) {
     let tmp = tempfile::tempdir().expect("tmp");
-    let space = Space::from_file(write_space(tmp.path(), &space_text(PARAMS, ""))).expect("space");
+    let text =
+        space_text(PARAMS, "").replace("method = \"sobol\"", &format!("method = \"{method}\""));
+    let space = Space::from_file(write_space(tmp.path(), &text)).expect("space");
+    assert_eq!(space.method.name(), method);
     let all = design::designs(&space, 0..40).expect("designs");
+    if method == "latin_hypercube" {
+        // One design in each of the 40 equal intervals of every parameter.
+        for (k, r) in space.ranges.iter().enumerate() {
+            let mut cells: Vec<usize> = all
+                .iter()
+                .map(|d| ((d.values[k].1 - r.low) / (r.high - r.low) * 40.0).floor() as usize)
+                .collect();
+            cells.sort_unstable();
+            assert_eq!(cells, (0..40).collect::<Vec<_>>(), "{}", r.param.name());
+        }
+    }
     let mut pieced = Vec::new();
     for n in [1usize, 3, 7] {
         pieced.clear();

@@ -63,11 +63,12 @@ fn overview(space: &Space, st: &Study) -> String {
         .map(|r| vec![format!("`{}`", r.param.column()), num(r.low), num(r.high)])
         .collect();
     let mut s = format!(
-        "The space `{}` (hash `{}`): the template `{}` with the geometry below varied over {} designs of a scrambled Sobol sequence (seed {}), each screened analytically on the template's path; energy under the `{}` accounting. Objectives: least energy, largest worst parallel measure along the path.\n\n",
+        "The space `{}` (hash `{}`): the template `{}` with the geometry below varied over {} designs of a `{}` sample (seed {}), each screened analytically on the template's path; energy under the `{}` accounting. Objectives: least energy, largest worst parallel measure along the path.\n\n",
         space.path.display(),
         space.hash,
         space.scenario.name,
         st.rows.len(),
+        space.method.name(),
         space.seed,
         space.accounting.name()
     );
