@@ -381,7 +381,7 @@ fn paper_claims_hold_on_the_papers_own_table() {
     // The paper states its claims from its own Table 2: all five must hold on it.
     let t = paper_table();
     assert_eq!(t.cells.len(), 72);
-    let claims = paper::claims(&t);
+    let claims = paper::claims(&t, &paper_table());
     assert_eq!(claims.len(), 5);
     for c in &claims {
         let ch = c
@@ -437,7 +437,7 @@ fn paper_claims_can_fail() {
             c.energy = 6.5;
         }
     }
-    let claims = paper::claims(&t);
+    let claims = paper::claims(&t, &paper_table());
     let c1 = claims[0].outcome.as_ref().unwrap();
     assert!(!c1.passed() && c1.value == 1.0, "{c1:?}");
     let c2 = claims[1].outcome.as_ref().unwrap();
@@ -450,7 +450,10 @@ fn paper_claims_can_fail() {
             c.energy = 1.0;
         }
     }
-    let c4 = paper::claims(&t2)[3].outcome.clone().unwrap();
+    let c4 = paper::claims(&t2, &paper_table())[3]
+        .outcome
+        .clone()
+        .unwrap();
     assert!(!c4.passed() && c4.value == 1.0, "{c4:?}");
     assert!(c4.detail.contains("0°: δ = 0.3 m"), "{}", c4.detail);
     // One architecture only: the optimal-φ claim cannot be evaluated (not a silent pass).
@@ -462,8 +465,8 @@ fn paper_claims_can_fail() {
             .cloned()
             .collect(),
     };
-    assert!(paper::claims(&only3)[3].outcome.is_err());
-    assert!(paper::claims(&only3)[4].outcome.is_err());
+    assert!(paper::claims(&only3, &paper_table())[3].outcome.is_err());
+    assert!(paper::claims(&only3, &paper_table())[4].outcome.is_err());
 }
 
 fn fake_results(t: &EnergyTable, scale: [f64; 4]) -> Vec<CellResult> {

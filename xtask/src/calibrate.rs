@@ -155,10 +155,10 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
         }
         for c in &f.claims {
             say!(
-                "  claim {:<36} paper {:<5} model {:<5} {}",
+                "  claim {:<40} paper {:<7} model {:<7} {}",
                 c.name,
-                if c.paper.holds { "holds" } else { "fails" },
-                if c.model.holds { "holds" } else { "fails" },
+                c.paper.verdict(),
+                c.model.verdict(),
                 c.model.detail
             );
         }

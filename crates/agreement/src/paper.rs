@@ -9,17 +9,63 @@
 
 use super::Check;
 use crate::calibration::heldout;
+use crate::calibration::paper::PaperTable;
 use pkm_model::energy::{Accounting, Energies};
 use pkm_model::error::Error;
 use pkm_model::sweep::CellResult;
 use std::path::Path;
 
+/// A column group of Table 2: one of the paper's three machines.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Machine {
+    /// The non-redundant 3RRR (`3rrr`).
+    ThreeRrr,
+    /// The actuation-redundant 4RRR (`4rrr`).
+    FourRrr,
+    /// The kinematically redundant (P)RRR+2RRR (`prrr_2rrr`): the 3RRR with one base joint on a
+    /// linear guide held at offset δ.
+    Prrr2Rrr,
+}
+
+impl Machine {
+    /// All machines, in a fixed order.
+    pub const ALL: [Machine; 3] = [Machine::ThreeRrr, Machine::FourRrr, Machine::Prrr2Rrr];
+
+    /// The name used in Table 2's CSV and in scenario files' `paper_column`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Machine::ThreeRrr => "3rrr",
+            Machine::FourRrr => "4rrr",
+            Machine::Prrr2Rrr => "prrr_2rrr",
+        }
+    }
+
+    /// The paper's spelling, for a person.
+    pub const fn label(self) -> &'static str {
+        match self {
+            Machine::ThreeRrr => "3RRR",
+            Machine::FourRrr => "4RRR",
+            Machine::Prrr2Rrr => "(P)RRR+2RRR",
+        }
+    }
+
+    /// Parses a name written by [`Machine::name`].
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// Whether the machine has the 3RRR's geometry (the 3RRR and the (P)RRR+2RRR).
+    pub fn is_three_family(self) -> bool {
+        !matches!(self, Machine::FourRrr)
+    }
+}
+
 /// The Table-2 column of the non-redundant 3RRR, whose φ = 0 cell normalises every table.
-pub const REFERENCE_COLUMN: &str = "3rrr";
+pub const REFERENCE_COLUMN: &str = Machine::ThreeRrr.name();
 /// The actuation-redundant 4RRR's column.
-pub const FOUR_RRR: &str = "4rrr";
+pub const FOUR_RRR: &str = Machine::FourRrr.name();
 /// The kinematically redundant (P)RRR+2RRR's column.
-pub const PRRR: &str = "prrr_2rrr";
+pub const PRRR: &str = Machine::Prrr2Rrr.name();
 /// A run's energy counts (is not round-off) when it exceeds this fraction of the absolute-power
 /// energy of the same cell (the gross energy flow, an upper bound of every accounting).
 pub const MEANINGFUL: f64 = 1e-9;
@@ -69,6 +115,22 @@ impl EnergyTable {
             })
             .collect();
         Ok(EnergyTable { cells })
+    }
+
+    /// The paper's table as loaded by the calibration ([`PaperTable`]): the same cells.
+    pub fn from_paper(table: &PaperTable) -> Self {
+        EnergyTable {
+            cells: table
+                .cells
+                .iter()
+                .map(|c| TableCell {
+                    manipulator: c.machine.name().to_string(),
+                    phi_deg: c.phi_deg,
+                    delta: c.delta,
+                    energy: c.energy,
+                })
+                .collect(),
+        }
     }
 
     /// The energy of one cell, if the table has it.
@@ -176,10 +238,12 @@ pub struct AccountingFit {
 /// One of the paper's qualitative claims, evaluated on one table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Claim {
-    /// Short identifier.
+    /// Short identifier (its definition's).
     pub id: &'static str,
-    /// The claim as the paper makes it.
-    pub statement: &'static str,
+    /// The claim as the paper makes it (the check's name).
+    pub statement: String,
+    /// How the claim is decided.
+    pub definition: &'static ClaimDefinition,
     /// The outcome as a check (a finding), or why it could not be evaluated.
     pub outcome: Result<Check, String>,
 }
@@ -259,64 +323,195 @@ pub fn deg(v: f64) -> String {
 
 fn cell_label(c: &TableCell) -> String {
     match c.delta {
-        Some(d) => format!("φ = {}, δ = {d} m", deg(c.phi_deg)),
+        Some(d) => format!("φ = {}, δ = {} m", deg(c.phi_deg), signed(d)),
         None => format!("φ = {}", deg(c.phi_deg)),
     }
 }
 
-/// The paper's five qualitative claims, evaluated on `table`.
-pub fn claims(table: &EnergyTable) -> Vec<Claim> {
+/// A claim's written definition: the paper's words and exactly how this harness decides the
+/// claim on a Table-2-shaped table. The report prints it beside every verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ClaimDefinition {
+    /// Short identifier.
+    pub id: &'static str,
+    /// A short name for tables.
+    pub name: &'static str,
+    /// What the paper says, in its words, and where.
+    pub quote: &'static str,
+    /// The test, in words, and why it reads the paper that way.
+    pub definition: &'static str,
+}
+
+/// The paper's five qualitative claims, in evaluation order: the one definition the report
+/// and the calibration both use.
+pub const CLAIMS: [ClaimDefinition; 5] = [
+    ClaimDefinition {
+        id: "3rrr_falls_with_phi",
+        name: "3RRR energy falls with φ",
+        quote: "Results: \"Generally it has been observed that energy consumption decreases as \
+                orientation angle ϕ increases\" (Fig. 8).",
+        definition: "the 3RRR's energy falls at every step between consecutive φ of the table \
+                     (value: the number of rises; holds at 0). On the 3RRR only: the paper says \
+                     \"generally\", and its own Table 2 bears the claim out strictly for the 3RRR \
+                     alone (the 4RRR rises from 80° to 90°, the (P)RRR+2RRR at every δ > 0 rises \
+                     above some φ).",
+    },
+    ClaimDefinition {
+        id: "4rrr_beats_3rrr_45_90",
+        name: "4RRR beats 3RRR for φ in 45°–90°",
+        quote: "Conclusions: \"4RRR has shown good energy performance at orientation angles from \
+                45 to 90 degrees\"; Results: \"For orientation angles between 45 and 90 degrees, \
+                a higher energy efficiency of the 4RRR in front of the 3RRR is noticed\".",
+        definition: "E(4RRR, φ) ≤ E(3RRR, φ) at every φ of the table from 45° to 90° (value: \
+                     the largest ratio E(4RRR)/E(3RRR) there; holds at ≤ 1). On the totals: the \
+                     conclusions state it of the machines, and Table 2's totals bear it out at \
+                     every such φ.",
+    },
+    ClaimDefinition {
+        id: "prrr_best_on_average",
+        name: "(P)RRR+2RRR best on average",
+        quote: "Results: \"the (P)RRR+2RRR is the best energy efficient … it is clearly the best \
+                in the average\"; Conclusions: \"Kinematic redundancy gets the best results in \
+                average, this can be due to the fact of its great reconfiguration \
+                possibilities\".",
+        definition: "the mean over φ of the (P)RRR+2RRR's lowest energy over δ at each φ is at \
+                     most the mean over the same φ of the 3RRR's and of the 4RRR's (value: its \
+                     ratio to the lower of the two; holds at ≤ 1); the φ averaged are those \
+                     every machine's column has. The best δ at each φ, not the mean over every \
+                     δ: the paper treats δ as chosen off line for each task (\"the linear \
+                     actuator moves to a previously chosen position and remains fixed\") and \
+                     credits the result to the reconfiguration; a mean over every δ would count \
+                     offsets nobody would choose.",
+    },
+    ClaimDefinition {
+        id: "prrr_best_delta",
+        name: "Table 2's best δ is best at every φ",
+        quote: "Table 2: one δ gives the lowest (P)RRR+2RRR energy at every φ (the text names \
+                no best δ).",
+        definition: "at every φ the (P)RRR+2RRR's lowest-energy δ is δ*, the δ that is lowest \
+                     at every φ of the paper's own Table 2 as read from its file (value: the \
+                     number of φ where another δ is lower; holds at 0). δ* is read from the \
+                     table, neither typed into the code nor taken as the smallest δ (the same \
+                     value only through the sign convention of the paper's guide); the claim is \
+                     not evaluated when the paper's table has no such δ.",
+    },
+    ClaimDefinition {
+        id: "optimal_phi_differs",
+        name: "optimal φ depends on the architecture",
+        quote: "Abstract: \"(i) the optimal energy-efficient trajectories are dependent on the \
+                manipulator architecture\".",
+        definition: "the φ of each machine's lowest-energy cell (the (P)RRR+2RRR's over every δ) \
+                     takes at least two distinct values over the machines (value: the number of \
+                     distinct φ; holds at ≥ 2). φ is the one trajectory parameter Table 2 varies \
+                     for every machine.",
+    },
+];
+
+/// The definition of the claim `id` (one of [`CLAIMS`]).
+pub fn definition(id: &str) -> Option<&'static ClaimDefinition> {
+    CLAIMS.iter().find(|d| d.id == id)
+}
+
+/// A δ for a reader, with a true minus sign (`−0.3`).
+fn signed(v: f64) -> String {
+    let s = format!("{v}");
+    match s.strip_prefix('-') {
+        Some(rest) => format!("−{rest}"),
+        None => s,
+    }
+}
+
+/// The paper's five qualitative claims ([`CLAIMS`]), evaluated on `table`; `paper` is the
+/// paper's own Table 2, from which claim 4 reads its δ.
+pub fn claims(table: &EnergyTable, paper: &EnergyTable) -> Vec<Claim> {
     vec![
         claim_falls_with_phi(table),
         claim_four_beats_three(table),
         claim_prrr_best_on_average(table),
-        claim_best_delta(table),
+        claim_best_delta(table, paper),
         claim_optimal_phi_differs(table),
     ]
 }
 
-/// The 3RRR's energy falls as φ rises.
-fn claim_falls_with_phi(table: &EnergyTable) -> Claim {
-    let c3 = table.column(REFERENCE_COLUMN);
-    let statement = "the 3RRR's energy falls as φ rises (0° to 90°)";
+/// A claim's outcome under its definition.
+fn claim(k: usize, statement: String, outcome: Result<Check, String>) -> Claim {
     Claim {
-        id: "3rrr_falls_with_phi",
+        id: CLAIMS[k].id,
         statement,
-        outcome: if c3.len() < 2 {
-            Err(format!("needs at least two 3RRR cells, has {}", c3.len()))
-        } else {
-            let mut rises = 0;
-            let mut largest = (0.0_f64, String::new());
-            for w in c3.windows(2) {
-                let d = w[1].energy - w[0].energy;
-                if d >= 0.0 {
-                    rises += 1;
-                    if d >= largest.0 {
-                        largest = (d, format!("{} to {}", deg(w[0].phi_deg), deg(w[1].phi_deg)));
-                    }
-                }
-            }
-            let (first, last) = (c3[0], c3[c3.len() - 1]);
-            let mut detail = format!(
-                "E({}) = {:.4} J, E({}) = {:.4} J over {} cells",
-                deg(first.phi_deg),
-                first.energy,
-                deg(last.phi_deg),
-                last.energy,
-                c3.len()
-            );
-            if rises > 0 {
-                detail += &format!("; largest rise +{:.4} J from {}", largest.0, largest.1);
-            }
-            Ok(Check::at_most("paper", statement, rises as f64, 0.0, "rises", detail).finding())
-        },
+        definition: &CLAIMS[k],
+        outcome,
     }
 }
 
-/// The 4RRR beats the 3RRR from 45° to 90°.
+/// The distinct φ of a column, sorted.
+fn phis_of(cells: &[&TableCell]) -> Vec<f64> {
+    let mut p: Vec<f64> = cells.iter().map(|c| c.phi_deg).collect();
+    p.sort_by(f64::total_cmp);
+    p.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    p
+}
+
+/// The lowest-energy cell among `cells` (the first of equals).
+fn lowest<'a>(cells: impl Iterator<Item = &'a TableCell>) -> Option<&'a TableCell> {
+    cells.fold(None, |acc: Option<&TableCell>, x| match acc {
+        Some(a) if a.energy <= x.energy => Some(a),
+        _ => Some(x),
+    })
+}
+
+/// The (P)RRR+2RRR's lowest-energy cell over δ at each of its φ.
+fn best_delta_per_phi<'a>(cp: &[&'a TableCell]) -> Vec<&'a TableCell> {
+    phis_of(cp)
+        .into_iter()
+        .filter_map(|p| {
+            lowest(
+                cp.iter()
+                    .copied()
+                    .filter(|c| (c.phi_deg - p).abs() < 1e-6 && c.delta.is_some()),
+            )
+        })
+        .collect()
+}
+
+/// Claim 1: the 3RRR's energy falls as φ rises.
+fn claim_falls_with_phi(table: &EnergyTable) -> Claim {
+    let c3 = table.column(REFERENCE_COLUMN);
+    let statement = "the 3RRR's energy falls as φ rises (0° to 90°)".to_string();
+    let outcome = if c3.len() < 2 {
+        Err(format!("needs at least two 3RRR cells, has {}", c3.len()))
+    } else {
+        let mut rises = 0;
+        let mut largest = (0.0_f64, String::new());
+        for w in c3.windows(2) {
+            let d = w[1].energy - w[0].energy;
+            if d >= 0.0 {
+                rises += 1;
+                if d >= largest.0 {
+                    largest = (d, format!("{} to {}", deg(w[0].phi_deg), deg(w[1].phi_deg)));
+                }
+            }
+        }
+        let (first, last) = (c3[0], c3[c3.len() - 1]);
+        let mut detail = format!(
+            "E({}) = {:.4} J, E({}) = {:.4} J over {} cells",
+            deg(first.phi_deg),
+            first.energy,
+            deg(last.phi_deg),
+            last.energy,
+            c3.len()
+        );
+        if rises > 0 {
+            detail += &format!("; largest rise +{:.4} J from {}", largest.0, largest.1);
+        }
+        Ok(Check::at_most("paper", &statement, rises as f64, 0.0, "rises", detail).finding())
+    };
+    claim(0, statement, outcome)
+}
+
+/// Claim 2: the 4RRR beats the 3RRR from 45° to 90°.
 fn claim_four_beats_three(table: &EnergyTable) -> Claim {
     let c3 = table.column(REFERENCE_COLUMN);
-    let statement = "the 4RRR needs less energy than the 3RRR from φ = 45° to 90°";
+    let statement = "the 4RRR needs less energy than the 3RRR from φ = 45° to 90°".to_string();
     let pairs: Vec<(f64, f64, f64)> = c3
         .iter()
         .filter(|c| c.phi_deg >= 45.0 - 1e-9 && c.phi_deg <= 90.0 + 1e-9)
@@ -326,216 +521,198 @@ fn claim_four_beats_three(table: &EnergyTable) -> Claim {
                 .map(|e4| (c.phi_deg, c.energy, e4))
         })
         .collect();
-    Claim {
-        id: "4rrr_beats_3rrr_45_90",
-        statement,
-        outcome: if pairs.is_empty() {
-            Err("needs 3RRR and 4RRR cells between 45° and 90°".into())
-        } else if pairs.iter().any(|p| !(p.1 > 0.0 && p.2 > 0.0)) {
-            Err("energies are not positive under this accounting".into())
-        } else {
-            let worst = pairs.iter().map(|&(phi, e3, e4)| (e4 / e3, phi)).fold(
-                (f64::NEG_INFINITY, 0.0),
-                |m, v| if v.0 > m.0 { v } else { m },
-            );
-            let losses = pairs.iter().filter(|p| p.2 >= p.1).count();
-            Ok(Check::at_most(
-                "paper",
-                statement,
+    let outcome = if pairs.is_empty() {
+        Err("needs 3RRR and 4RRR cells between 45° and 90°".into())
+    } else if pairs.iter().any(|p| !(p.1 > 0.0 && p.2 > 0.0)) {
+        Err("energies are not positive under this accounting".into())
+    } else {
+        let worst = pairs.iter().map(|&(phi, e3, e4)| (e4 / e3, phi)).fold(
+            (f64::NEG_INFINITY, 0.0),
+            |m, v| if v.0 > m.0 { v } else { m },
+        );
+        let losses = pairs.iter().filter(|p| p.2 >= p.1).count();
+        Ok(Check::at_most(
+            "paper",
+            &statement,
+            worst.0,
+            1.0,
+            "E4/E3",
+            format!(
+                "largest E(4RRR)/E(3RRR) = {:.4} at {} over {} angles; 4RRR not lower at {losses}",
                 worst.0,
-                1.0,
-                "E4/E3",
-                format!(
-                    "largest E(4RRR)/E(3RRR) = {:.4} at {} over {} angles; 4RRR not lower at {losses}",
-                    worst.0,
-                    deg(worst.1),
-                    pairs.len()
-                ),
-            )
-            .finding())
-        },
-    }
+                deg(worst.1),
+                pairs.len()
+            ),
+        )
+        .finding())
+    };
+    claim(1, statement, outcome)
 }
 
-/// The (P)RRR+2RRR is best on average, at its best δ.
+/// Claim 3: the (P)RRR+2RRR, at its best δ at each φ, is best on average over φ.
 fn claim_prrr_best_on_average(table: &EnergyTable) -> Claim {
     let positive = |cs: &[&TableCell]| cs.iter().all(|c| c.energy > 0.0);
-    let c3 = table.column(REFERENCE_COLUMN);
-    let statement = "the (P)RRR+2RRR at its best δ needs the least energy on average over φ";
+    let statement =
+        "the (P)RRR+2RRR at its best δ needs the least energy on average over φ".to_string();
     let cp = table.column(PRRR);
-    let c4 = table.column(FOUR_RRR);
-    // Average over the φ every compared column has, so the means are comparable.
-    let mut phis: Vec<f64> = cp.iter().map(|c| c.phi_deg).collect();
-    phis.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
-    let others: Vec<(&str, &Vec<&TableCell>)> = [(REFERENCE_COLUMN, &c3), (FOUR_RRR, &c4)]
+    let best = best_delta_per_phi(&cp);
+    let others: Vec<(&str, Vec<&TableCell>)> = [REFERENCE_COLUMN, FOUR_RRR]
         .into_iter()
+        .map(|n| (n, table.column(n)))
         .filter(|(_, c)| !c.is_empty())
         .collect();
+    // Average over the φ every compared column has, so the means are comparable.
+    let mut phis: Vec<f64> = best.iter().map(|c| c.phi_deg).collect();
     phis.retain(|&p| {
         others
             .iter()
             .all(|(_, c)| c.iter().any(|x| (x.phi_deg - p).abs() < 1e-6))
     });
-    Claim {
-        id: "prrr_best_on_average",
-        statement,
-        outcome: if cp.is_empty() || others.is_empty() || phis.is_empty() {
-            Err("needs (P)RRR+2RRR cells and 3RRR or 4RRR cells at common φ".into())
-        } else if !positive(&cp) || others.iter().any(|(_, c)| !positive(c)) {
-            Err("energies are not positive under this accounting".into())
-        } else {
-            let mean_at = |col: &[&TableCell], delta: Option<f64>| -> Option<f64> {
-                let v: Vec<f64> = phis
-                    .iter()
-                    .map(|&p| {
-                        col.iter()
-                            .find(|c| same_cell(c, &c.manipulator, p, delta))
-                            .map(|c| c.energy)
-                    })
-                    .collect::<Option<Vec<f64>>>()?;
-                Some(v.iter().sum::<f64>() / v.len() as f64)
-            };
-            let mut deltas: Vec<Option<f64>> = cp.iter().map(|c| c.delta).collect();
-            deltas.sort_by(|a, b| a.unwrap_or(0.0).total_cmp(&b.unwrap_or(0.0)));
-            deltas.dedup();
-            let best = deltas
-                .iter()
-                .filter_map(|&d| mean_at(&cp, d).map(|m| (m, d)))
-                .fold(None, |acc: Option<(f64, Option<f64>)>, v| match acc {
-                    Some(a) if a.0 <= v.0 => Some(a),
-                    _ => Some(v),
-                });
-            let other = others
-                .iter()
-                .filter_map(|(n, c)| mean_at(c, None).map(|m| (m, *n)))
-                .fold(None, |acc: Option<(f64, &str)>, v| match acc {
-                    Some(a) if a.0 <= v.0 => Some(a),
-                    _ => Some(v),
-                });
-            match (best, other) {
-                (Some((mp, d)), Some((mo, on))) => Ok(Check::at_most(
-                    "paper",
-                    statement,
-                    mp / mo,
-                    1.0,
-                    "ratio",
-                    format!(
-                        "mean over {} angles: (P)RRR+2RRR at δ = {} m {:.4} J vs best other ({on}) {:.4} J",
-                        phis.len(),
-                        d.map(|d| d.to_string()).unwrap_or_else(|| "-".into()),
-                        mp,
-                        mo
-                    ),
-                )
-                .finding()),
-                _ => Err("no δ has a cell at every common φ".into()),
-            }
-        },
-    }
+    let outcome = if best.is_empty() || others.is_empty() || phis.is_empty() {
+        Err("needs (P)RRR+2RRR cells and 3RRR or 4RRR cells at common φ".into())
+    } else if !positive(&cp) || others.iter().any(|(_, c)| !positive(c)) {
+        Err("energies are not positive under this accounting".into())
+    } else {
+        let mean_of = |col: &[&TableCell]| -> f64 {
+            phis.iter()
+                .filter_map(|&p| col.iter().find(|c| (c.phi_deg - p).abs() < 1e-6))
+                .map(|c| c.energy)
+                .sum::<f64>()
+                / phis.len() as f64
+        };
+        let mp = mean_of(&best);
+        let (mo, on) = others
+            .iter()
+            .map(|(n, c)| (mean_of(c), *n))
+            .fold((f64::INFINITY, ""), |a, v| if v.0 < a.0 { v } else { a });
+        let mut chosen: Vec<String> = best
+            .iter()
+            .filter(|c| phis.iter().any(|&p| (c.phi_deg - p).abs() < 1e-6))
+            .map(|c| signed(c.delta.unwrap_or(f64::NAN)))
+            .collect();
+        chosen.dedup();
+        Ok(Check::at_most(
+            "paper",
+            &statement,
+            mp / mo,
+            1.0,
+            "ratio",
+            format!(
+                "mean over {} angles: (P)RRR+2RRR at its best δ (δ = {} m) {:.4} J vs best other ({on}) {:.4} J",
+                phis.len(),
+                chosen.join(", "),
+                mp,
+                mo
+            ),
+        )
+        .finding())
+    };
+    claim(2, statement, outcome)
 }
 
-/// δ = −0.3 m is the (P)RRR+2RRR's best offset at every φ.
-fn claim_best_delta(table: &EnergyTable) -> Claim {
-    let positive = |cs: &[&TableCell]| cs.iter().all(|c| c.energy > 0.0);
+/// The δ lowest at every φ of `paper`'s (P)RRR+2RRR column, if one is.
+fn paper_best_delta(paper: &EnergyTable) -> Option<f64> {
+    let best = best_delta_per_phi(&paper.column(PRRR));
+    let first = best.first()?.delta?;
+    best.iter()
+        .all(|c| c.delta.is_some_and(|d| (d - first).abs() < 1e-9))
+        .then_some(first)
+}
+
+/// Claim 4: Table 2's best δ is the (P)RRR+2RRR's best offset at every φ.
+fn claim_best_delta(table: &EnergyTable, paper: &EnergyTable) -> Claim {
     let cp = table.column(PRRR);
-    let statement = "the (P)RRR+2RRR needs the least energy at δ = −0.3 m, at every φ";
-    let mut pphis: Vec<f64> = cp.iter().map(|c| c.phi_deg).collect();
-    pphis.sort_by(f64::total_cmp);
-    pphis.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
-    let best_delta: Vec<(f64, Option<f64>)> = pphis
-        .iter()
-        .filter_map(|&p| {
-            cp.iter()
-                .filter(|c| (c.phi_deg - p).abs() < 1e-6 && c.delta.is_some())
-                .fold(None, |acc: Option<&TableCell>, x| match acc {
-                    Some(a) if a.energy <= x.energy => Some(a),
-                    _ => Some(x),
-                })
-                .map(|c| (p, c.delta))
-        })
-        .collect();
-    let has_target = cp
-        .iter()
-        .any(|c| c.delta.is_some_and(|d| (d + 0.3).abs() < 1e-9));
-    Claim {
-        id: "prrr_best_delta_minus_0_3",
-        statement,
-        outcome: if best_delta.is_empty() || !has_target {
-            Err("needs (P)RRR+2RRR cells including δ = −0.3 m".into())
-        } else if !positive(&cp) {
+    let target = paper_best_delta(paper);
+    let statement = match target {
+        Some(t) => format!(
+            "the (P)RRR+2RRR needs the least energy at δ = {} m, at every φ",
+            signed(t)
+        ),
+        None => "the (P)RRR+2RRR needs the least energy at Table 2's best δ, at every φ".into(),
+    };
+    let best = best_delta_per_phi(&cp);
+    let outcome = match target {
+        None => Err("the paper's table has no δ lowest at every φ".into()),
+        Some(t)
+            if best.is_empty()
+                || !cp
+                    .iter()
+                    .any(|c| c.delta.is_some_and(|d| (d - t).abs() < 1e-9)) =>
+        {
+            Err(format!(
+                "needs (P)RRR+2RRR cells including δ = {} m",
+                signed(t)
+            ))
+        }
+        Some(_) if !cp.iter().all(|c| c.energy > 0.0) => {
             Err("energies are not positive under this accounting".into())
-        } else {
-            let misses: Vec<String> = best_delta
+        }
+        Some(t) => {
+            let misses: Vec<String> = best
                 .iter()
-                .filter(|(_, d)| !d.is_some_and(|d| (d + 0.3).abs() < 1e-9))
-                .map(|(p, d)| format!("{}: δ = {} m", deg(*p), d.unwrap_or(f64::NAN)))
+                .filter(|c| !c.delta.is_some_and(|d| (d - t).abs() < 1e-9))
+                .map(|c| {
+                    format!(
+                        "{}: δ = {} m",
+                        deg(c.phi_deg),
+                        signed(c.delta.unwrap_or(f64::NAN))
+                    )
+                })
                 .collect();
             Ok(Check::at_most(
                 "paper",
-                statement,
+                &statement,
                 misses.len() as f64,
                 0.0,
                 "angles",
                 if misses.is_empty() {
-                    format!("δ = −0.3 m lowest at all {} angles", best_delta.len())
+                    format!("δ = {} m lowest at all {} angles", signed(t), best.len())
                 } else {
                     format!(
                         "best δ elsewhere at {} of {} angles: {}",
                         misses.len(),
-                        best_delta.len(),
+                        best.len(),
                         misses.join(", ")
                     )
                 },
             )
             .finding())
-        },
-    }
+        }
+    };
+    claim(3, statement, outcome)
 }
 
-/// The energy-optimal φ differs between architectures.
+/// Claim 5: the energy-optimal φ differs between architectures.
 fn claim_optimal_phi_differs(table: &EnergyTable) -> Claim {
-    let (c3, c4, cp) = (
-        table.column(REFERENCE_COLUMN),
-        table.column(FOUR_RRR),
-        table.column(PRRR),
-    );
-    let statement = "the energy-optimal φ differs between architectures";
-    let optima: Vec<(&str, &TableCell)> = [(REFERENCE_COLUMN, &c3), (FOUR_RRR, &c4), (PRRR, &cp)]
+    let statement = "the energy-optimal φ differs between architectures".to_string();
+    let optima: Vec<(&str, &TableCell)> = [REFERENCE_COLUMN, FOUR_RRR, PRRR]
         .into_iter()
-        .filter_map(|(n, c)| {
-            c.iter()
-                .copied()
-                .fold(None, |acc: Option<&TableCell>, x| match acc {
-                    Some(a) if a.energy <= x.energy => Some(a),
-                    _ => Some(x),
-                })
-                .map(|best| (n, best))
+        .filter_map(|n| {
+            let col = table.column(n);
+            lowest(col.into_iter()).map(|best| (n, best))
         })
         .collect();
-    Claim {
-        id: "optimal_phi_differs",
-        statement,
-        outcome: if optima.len() < 2 {
-            Err("needs at least two architectures".into())
-        } else {
-            let mut distinct: Vec<f64> = optima.iter().map(|(_, c)| c.phi_deg).collect();
-            distinct.sort_by(f64::total_cmp);
-            distinct.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
-            Ok(Check::at_least(
-                "paper",
-                statement,
-                distinct.len() as f64,
-                2.0,
-                "angles",
-                optima
-                    .iter()
-                    .map(|(n, c)| format!("{n}: {}", cell_label(c)))
-                    .collect::<Vec<_>>()
-                    .join("; "),
-            )
-            .finding())
-        },
-    }
+    let outcome = if optima.len() < 2 {
+        Err("needs at least two architectures".into())
+    } else {
+        let mut distinct: Vec<f64> = optima.iter().map(|(_, c)| c.phi_deg).collect();
+        distinct.sort_by(f64::total_cmp);
+        distinct.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+        Ok(Check::at_least(
+            "paper",
+            &statement,
+            distinct.len() as f64,
+            2.0,
+            "angles",
+            optima
+                .iter()
+                .map(|(n, c)| format!("{n}: {}", cell_label(c)))
+                .collect::<Vec<_>>()
+                .join("; "),
+        )
+        .finding())
+    };
+    claim(4, statement, outcome)
 }
 
 /// Compares this run's sweep results with the paper's table. `primary` is the accounting whose
@@ -569,7 +746,7 @@ pub fn compare(
     }
     let claims: Vec<(Accounting, Vec<Claim>)> = Accounting::ALL
         .iter()
-        .map(|&a| (a, self::claims(&runs[a.index()])))
+        .map(|&a| (a, self::claims(&runs[a.index()], paper)))
         .collect();
     let paper_ref = paper.reference();
     let fits: Vec<AccountingFit> = Accounting::ALL
@@ -638,6 +815,6 @@ pub fn compare(
         best,
         primary,
         claims,
-        paper_claims: self::claims(paper),
+        paper_claims: self::claims(paper, paper),
     }
 }

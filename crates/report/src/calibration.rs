@@ -233,7 +233,7 @@ fn fit_guide_table(out: &mut String, f: &FitReport) {
                     .unwrap_or_else(|| "a cell is unreachable or singular".into()),
                 g.delta_claim
                     .as_ref()
-                    .map(|c| format!("{} — {}", if c.holds { "holds" } else { "FAILS" }, c.detail))
+                    .map(|c| format!("{} — {}", c.verdict(), c.detail))
                     .unwrap_or_else(|| "—".into())
             );
         }
@@ -250,9 +250,9 @@ fn fit_claims_and_cells(out: &mut String, f: &FitReport) {
             out,
             "| {} | {} — {} | {} — {} |",
             c.name,
-            if c.paper.holds { "holds" } else { "FAILS" },
+            c.paper.verdict(),
             c.paper.detail,
-            if c.model.holds { "holds" } else { "FAILS" },
+            c.model.verdict(),
             c.model.detail
         );
     }
@@ -321,15 +321,23 @@ pub fn markdown(report: &CalibrationReport) -> String {
             "Collision check on the bundled guesses (every cell of each machine): {line}.\n"
         );
     }
-    let _ = writeln!(out, "| claim | paper's table | bundled guesses |");
-    let _ = writeln!(out, "|---|---|---|");
+    let _ = writeln!(
+        out,
+        "The paper's claims are decided exactly as in the validation report (one definition, `pkm_agreement::paper::CLAIMS`):\n"
+    );
+    let _ = writeln!(
+        out,
+        "| claim | decided by | paper's table | bundled guesses |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|");
     for c in &base.claims {
         let _ = writeln!(
             out,
-            "| {} | {} | {} — {} |",
+            "| {} | {} | {} | {} — {} |",
             c.name,
-            if c.paper.holds { "holds" } else { "FAILS" },
-            if c.model.holds { "holds" } else { "FAILS" },
+            c.definition.definition,
+            c.paper.verdict(),
+            c.model.verdict(),
             c.model.detail
         );
     }

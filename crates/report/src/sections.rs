@@ -509,32 +509,71 @@ fn fits_part(s: &mut Section, cmp: &PaperComparison) {
     });
 }
 
-/// The paper's claims on its own table and on this run under each accounting; the primary
-/// accounting's are the section's checks.
+/// The paper's claims, each with the paper's words and its definition beside its verdicts, on
+/// its own table and on this run under each accounting; the primary accounting's are the
+/// section's checks.
 fn claims_part(s: &mut Section, cmp: &PaperComparison) {
     let primary = cmp.primary;
-    let mut claim_rows = Vec::new();
-    let statements: Vec<&str> = cmp.paper_claims.iter().map(|c| c.statement).collect();
-    for (k, st) in statements.iter().enumerate() {
-        let show = |c: &paper::Claim| match &c.outcome {
-            Ok(ch) => format!("{} ({})", ch.verdict(), super::markdown::check_value(ch)),
-            Err(why) => format!("not evaluated: {why}"),
-        };
-        let mut row = vec![st.to_string(), show(&cmp.paper_claims[k])];
-        row.extend(cmp.claims.iter().map(|(_, cs)| show(&cs[k])));
-        claim_rows.push(row);
-    }
-    let mut header = vec!["the paper's claim", "on the paper's own table"];
+    let show = |c: &paper::Claim| match &c.outcome {
+        Ok(ch) => format!("{} ({})", ch.verdict(), super::markdown::check_value(ch)),
+        Err(why) => format!("not evaluated: {why}"),
+    };
+    let primary_claims = cmp
+        .claims
+        .iter()
+        .find(|(a, _)| *a == primary)
+        .map(|(_, cs)| cs.as_slice())
+        .unwrap_or(&[]);
+    let defined: Vec<Vec<String>> = cmp
+        .paper_claims
+        .iter()
+        .enumerate()
+        .map(|(k, pc)| {
+            vec![
+                pc.statement.clone(),
+                pc.definition.quote.to_string(),
+                pc.definition.definition.to_string(),
+                show(pc),
+                primary_claims.get(k).map(show).unwrap_or_default(),
+            ]
+        })
+        .collect();
+    s.text(format!(
+        "The paper's qualitative claims: the paper's words, the test that decides each (one \
+         definition, `pkm_agreement::paper::CLAIMS`, which the calibration uses too), and the \
+         verdict on the paper's own table and on this run under the primary accounting `{}`:",
+        primary.name()
+    ));
+    let this_run = format!("this run, `{}`", primary.name());
+    s.text(table(
+        &[
+            "the paper's claim",
+            "the paper's words",
+            "decided by",
+            "on the paper's own table",
+            &this_run,
+        ],
+        &defined,
+    ));
+    let rows: Vec<Vec<String>> = cmp
+        .paper_claims
+        .iter()
+        .enumerate()
+        .map(|(k, pc)| {
+            let mut row = vec![pc.definition.name.to_string()];
+            row.extend(cmp.claims.iter().map(|(_, cs)| show(&cs[k])));
+            row
+        })
+        .collect();
     let names: Vec<String> = cmp
         .claims
         .iter()
-        .map(|(a, _)| format!("this run, `{}`", a.name()))
+        .map(|(a, _)| format!("`{}`", a.name()))
         .collect();
+    let mut header = vec!["claim"];
     header.extend(names.iter().map(String::as_str));
-    s.text(
-        "The paper's qualitative claims, on its own table and on this run under each accounting:",
-    );
-    s.text(table(&header, &claim_rows));
+    s.text("The same claims on this run under every accounting:");
+    s.text(table(&header, &rows));
     s.text(format!(
         "The findings below (and in the summary) are this run's under the primary accounting \
          `{}`; HOLDS means this run reproduces the claim, DIFFERS that it does not.",

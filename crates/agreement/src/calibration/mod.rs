@@ -16,6 +16,7 @@ pub mod objective;
 pub mod paper;
 pub mod params;
 
+use crate::paper::{EnergyTable, TableCell};
 use eval::{cell_energies, Fidelity, LineQuadrature};
 use fit::{bounds, Candidate, FitConfig, FitResult, Progress, SearchSpace};
 use heldout::{metrics, metrics_rescaled, Metrics};
@@ -106,13 +107,42 @@ impl CellRow {
     }
 }
 
-/// One of the paper's qualitative claims, on some table of energies.
+/// One of the paper's qualitative claims ([`crate::paper::CLAIMS`]) on some table of energies.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClaimValue {
-    /// Whether it holds.
+    /// Whether it holds (`false` when it could not be evaluated).
     pub holds: bool,
-    /// The numbers behind the verdict.
+    /// Whether it could be evaluated on the table.
+    pub evaluated: bool,
+    /// The numbers behind the verdict, or why it could not be evaluated.
     pub detail: String,
+}
+
+impl ClaimValue {
+    /// The verdict of a claim as [`crate::paper::claims`] evaluated it.
+    pub fn of(c: &crate::paper::Claim) -> Self {
+        match &c.outcome {
+            Ok(ch) => ClaimValue {
+                holds: ch.passed(),
+                evaluated: true,
+                detail: ch.detail.clone(),
+            },
+            Err(why) => ClaimValue {
+                holds: false,
+                evaluated: false,
+                detail: format!("not evaluated: {why}"),
+            },
+        }
+    }
+
+    /// The verdict as the report prints a finding: `HOLDS`, `DIFFERS` or `not evaluated`.
+    pub fn verdict(&self) -> &'static str {
+        match (self.evaluated, self.holds) {
+            (false, _) => "not evaluated",
+            (true, true) => "HOLDS",
+            (true, false) => "DIFFERS",
+        }
+    }
 }
 
 /// A claim evaluated on the paper's table and under a fitted model.
@@ -120,8 +150,10 @@ pub struct ClaimValue {
 pub struct Claim {
     /// Short name.
     pub name: String,
-    /// What the paper says.
+    /// What the paper says (the report's check name).
     pub statement: String,
+    /// How it is decided (the report's definition).
+    pub definition: &'static crate::paper::ClaimDefinition,
     /// On the paper's own Table 2.
     pub paper: ClaimValue,
     /// Under the model.
@@ -267,202 +299,36 @@ fn load_template(cfg: &CalibrationConfig) -> Result<Template, Error> {
     Template::from_scenarios(&s[0], &s[1], &s[2])
 }
 
-/// Whether `v` strictly decreases.
-fn decreasing_steps(v: &[f64]) -> usize {
-    v.windows(2).filter(|w| w[1] < w[0]).count()
+/// The paper's claims ([`crate::paper::claims`], the report's definitions) on a table of
+/// energies, against the paper's own table.
+pub fn claims_on(energies: &EnergyTable, table: &PaperTable) -> Vec<crate::paper::Claim> {
+    crate::paper::claims(energies, &EnergyTable::from_paper(table))
 }
 
-/// The paper's four qualitative claims on a table of energies `e(machine, φ°, δ)`.
-pub fn evaluate_claims(
-    e: &dyn Fn(Machine, f64, Option<f64>) -> Option<f64>,
-    phis: &[f64],
-    deltas: &[f64],
-) -> Vec<ClaimValue> {
-    let col = |m: Machine, d: Option<f64>| -> Option<Vec<f64>> {
-        phis.iter().map(|&p| e(m, p, d)).collect()
-    };
-    let mut out = Vec::new();
-    // 1. 3RRR energy falls with φ.
-    out.push(match col(Machine::ThreeRrr, None) {
-        Some(v) => {
-            let k = decreasing_steps(&v);
-            let rho = heldout::spearman(phis, &v);
-            ClaimValue {
-                holds: k + 1 == v.len(),
-                detail: format!(
-                    "{k} of {} steps in φ decrease; Spearman(φ, E) = {rho:.3}; E(0°) = {:.3} J, E(90°) = {:.3} J",
-                    v.len().saturating_sub(1),
-                    v[0],
-                    v[v.len() - 1]
-                ),
-            }
-        }
-        None => ClaimValue {
-            holds: false,
-            detail: "3RRR column not available".into(),
-        },
-    });
-    // 2. 4RRR better than 3RRR from 45° to 90°.
-    let hi: Vec<f64> = phis.iter().copied().filter(|&p| p >= 45.0).collect();
-    let pairs: Option<Vec<(f64, f64)>> = hi
-        .iter()
-        .map(|&p| {
-            Some((
-                e(Machine::FourRrr, p, None)?,
-                e(Machine::ThreeRrr, p, None)?,
-            ))
-        })
-        .collect();
-    let lo_pairs: Option<Vec<(f64, f64)>> = phis
-        .iter()
-        .filter(|&&p| p < 45.0)
-        .map(|&p| {
-            Some((
-                e(Machine::FourRrr, p, None)?,
-                e(Machine::ThreeRrr, p, None)?,
-            ))
-        })
-        .collect();
-    out.push(match (pairs, lo_pairs) {
-        (Some(v), Some(lo)) => {
-            let k = v.iter().filter(|(a, b)| a < b).count();
-            let ratios: Vec<String> = v.iter().map(|(a, b)| format!("{:.3}", a / b)).collect();
-            let klo = lo.iter().filter(|(a, b)| a < b).count();
-            ClaimValue {
-                holds: k == v.len(),
-                detail: format!(
-                    "E(4RRR) < E(3RRR) at {k} of {} angles in 45°–90° (ratios {}); below 45°: at {klo} of {}",
-                    v.len(),
-                    ratios.join(", "),
-                    lo.len()
-                ),
-            }
-        }
-        _ => ClaimValue {
-            holds: false,
-            detail: "3RRR or 4RRR column not available".into(),
-        },
-    });
-    // 3. (P)RRR+2RRR best on average.
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    let all_p: Option<Vec<f64>> = phis
-        .iter()
-        .flat_map(|&p| deltas.iter().map(move |&d| (p, d)))
-        .map(|(p, d)| e(Machine::Prrr2Rrr, p, Some(d)))
-        .collect();
-    let best_p: Option<Vec<f64>> = phis
-        .iter()
-        .map(|&p| {
-            deltas
-                .iter()
-                .map(|&d| e(Machine::Prrr2Rrr, p, Some(d)))
-                .collect::<Option<Vec<f64>>>()
-                .map(|v| v.into_iter().fold(f64::INFINITY, f64::min))
-        })
-        .collect();
-    out.push(
-        match (
-            all_p,
-            best_p,
-            col(Machine::ThreeRrr, None),
-            col(Machine::FourRrr, None),
-        ) {
-            (Some(a), Some(b), Some(t), Some(f)) => {
-                let (ma, mb, mt, mf) = (mean(&a), mean(&b), mean(&t), mean(&f));
-                ClaimValue {
-                    holds: ma < mt && ma < mf,
-                    detail: format!(
-                        "mean over all δ {ma:.3} J (best δ per φ {mb:.3} J) vs 3RRR {mt:.3} J, 4RRR {mf:.3} J"
-                    ),
-                }
-            }
-            _ => ClaimValue {
-                holds: false,
-                detail: "a column is not available".into(),
-            },
-        },
-    );
-    // 4. δ = −0.3 best.
-    let target = deltas.iter().copied().fold(f64::INFINITY, f64::min);
-    let per_phi: Option<Vec<(f64, f64)>> = phis
-        .iter()
-        .map(|&p| {
-            let v: Vec<(f64, f64)> = deltas
-                .iter()
-                .map(|&d| Some((d, e(Machine::Prrr2Rrr, p, Some(d))?)))
-                .collect::<Option<_>>()?;
-            v.into_iter().min_by(|a, b| a.1.total_cmp(&b.1))
-        })
-        .collect();
-    out.push(match per_phi {
-        Some(v) if !deltas.is_empty() => {
-            let k = v.iter().filter(|(d, _)| *d == target).count();
-            let winners: Vec<String> = v.iter().map(|(d, _)| format!("{d}")).collect();
-            let means: Vec<(f64, f64)> = deltas
-                .iter()
-                .map(|&d| {
-                    let s: f64 = phis
-                        .iter()
-                        .filter_map(|&p| e(Machine::Prrr2Rrr, p, Some(d)))
-                        .sum();
-                    (d, s / phis.len() as f64)
-                })
-                .collect();
-            let best_mean = means
-                .iter()
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .map(|x| x.0)
-                .unwrap_or(f64::NAN);
-            ClaimValue {
-                holds: k == v.len(),
-                detail: format!(
-                    "δ = {target} lowest at {k} of {} angles (lowest δ per φ: {}); lowest mean over φ: δ = {best_mean}",
-                    v.len(),
-                    winners.join(", ")
-                ),
-            }
-        }
-        _ => ClaimValue {
-            holds: false,
-            detail: "(P)RRR+2RRR columns not available".into(),
-        },
-    });
-    out
-}
-
-/// Names and statements of the claims, in [`evaluate_claims`] order.
-pub const CLAIMS: [(&str, &str); 4] = [
-    (
-        "3RRR energy falls with φ",
-        "energy consumption decreases as orientation angle φ increases",
-    ),
-    (
-        "4RRR beats 3RRR for φ in 45°–90°",
-        "for orientation angles between 45 and 90 degrees, a higher energy efficiency of the 4RRR in front of the 3RRR",
-    ),
-    (
-        "(P)RRR+2RRR best on average",
-        "the (P)RRR+2RRR is the best energy efficient … clearly the best in the average",
-    ),
-    (
-        "δ = −0.3 best",
-        "Table 2: δ = −0.3 gives the lowest (P)RRR+2RRR energy",
-    ),
-];
-
-fn table_lookup(table: &PaperTable) -> impl Fn(Machine, f64, Option<f64>) -> Option<f64> + '_ {
-    move |m, p, d| {
-        table
-            .cells
+/// The model's energies of `cells` as a Table-2-shaped table (cells without a model energy
+/// left out).
+pub fn model_table(cells: &[CellRow]) -> EnergyTable {
+    EnergyTable {
+        cells: cells
             .iter()
-            .find(|c| c.machine == m && c.phi_deg == p && c.delta == d)
-            .map(|c| c.energy)
+            .filter_map(|c| {
+                c.model.map(|e| TableCell {
+                    manipulator: c.cell.machine.name().to_string(),
+                    phi_deg: c.cell.phi_deg,
+                    delta: c.cell.delta,
+                    energy: e,
+                })
+            })
+            .collect(),
     }
 }
 
 /// The paper's claims on its own table.
 pub fn paper_claims(table: &PaperTable) -> Vec<ClaimValue> {
-    evaluate_claims(&table_lookup(table), &table.phis_deg(), &table.deltas())
+    claims_on(&EnergyTable::from_paper(table), table)
+        .iter()
+        .map(ClaimValue::of)
+        .collect()
 }
 
 /// What a fit is analysed against: the objective it was fitted with (and its screening
@@ -639,22 +505,17 @@ fn cell_rows(an: &Analysis, full: &[FinalCell], k: f64, acc: Accounting) -> Vec<
 
 /// The paper's claims on its own table and under the model (predictions included).
 fn model_claims(table: &PaperTable, cells: &[CellRow]) -> Vec<Claim> {
-    let lookup = |m: Machine, ph: f64, dl: Option<f64>| {
-        cells
-            .iter()
-            .find(|c| c.cell.machine == m && c.cell.phi_deg == ph && c.cell.delta == dl)
-            .and_then(|c| c.model)
-    };
-    let model_claims = evaluate_claims(&lookup, &table.phis_deg(), &table.deltas());
-    CLAIMS
+    let on_paper = claims_on(&EnergyTable::from_paper(table), table);
+    let on_model = claims_on(&model_table(cells), table);
+    on_paper
         .iter()
-        .zip(paper_claims(table))
-        .zip(model_claims)
-        .map(|(((n, st), pc), mc)| Claim {
-            name: n.to_string(),
-            statement: st.to_string(),
-            paper: pc,
-            model: mc,
+        .zip(&on_model)
+        .map(|(pc, mc)| Claim {
+            name: mc.definition.name.to_string(),
+            statement: mc.statement.clone(),
+            definition: mc.definition,
+            paper: ClaimValue::of(pc),
+            model: ClaimValue::of(mc),
         })
         .collect()
 }
@@ -867,20 +728,29 @@ fn guide_sensitivity(
                     .unzip();
                 metrics(&m, &pp)
             });
-            let look = |m: Machine, ph: f64, dl: Option<f64>| {
-                vals.iter()
-                    .find(|(i, _)| {
+            let energies = EnergyTable {
+                cells: vals
+                    .iter()
+                    .filter_map(|(i, v)| {
                         let c = &table.cells[*i];
-                        c.machine == m && c.phi_deg == ph && c.delta == dl
+                        v.map(|e| TableCell {
+                            manipulator: c.machine.name().to_string(),
+                            phi_deg: c.phi_deg,
+                            delta: c.delta,
+                            energy: e,
+                        })
                     })
-                    .and_then(|(_, v)| *v)
+                    .collect(),
             };
             let delta_claim = ok.then(|| {
-                evaluate_claims(&look, &table.phis_deg(), &table.deltas())
-                    .pop()
-                    .unwrap_or(ClaimValue {
+                claims_on(&energies, table)
+                    .iter()
+                    .find(|c| c.id == "prrr_best_delta")
+                    .map(ClaimValue::of)
+                    .unwrap_or_else(|| ClaimValue {
                         holds: false,
-                        detail: String::new(),
+                        evaluated: false,
+                        detail: "not evaluated".into(),
                     })
             });
             GuideChoice {

@@ -6,50 +6,7 @@
 use pkm_model::error::Error;
 use std::path::Path;
 
-/// A column group of Table 2: one of the paper's three machines.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Machine {
-    /// The non-redundant 3RRR (`3rrr`).
-    ThreeRrr,
-    /// The actuation-redundant 4RRR (`4rrr`).
-    FourRrr,
-    /// The kinematically redundant (P)RRR+2RRR (`prrr_2rrr`): the 3RRR with one base joint on a
-    /// linear guide held at offset δ.
-    Prrr2Rrr,
-}
-
-impl Machine {
-    /// All machines, in a fixed order.
-    pub const ALL: [Machine; 3] = [Machine::ThreeRrr, Machine::FourRrr, Machine::Prrr2Rrr];
-
-    /// The name used in Table 2's CSV and in scenario files' `paper_column`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Machine::ThreeRrr => "3rrr",
-            Machine::FourRrr => "4rrr",
-            Machine::Prrr2Rrr => "prrr_2rrr",
-        }
-    }
-
-    /// The paper's spelling, for a person.
-    pub fn label(self) -> &'static str {
-        match self {
-            Machine::ThreeRrr => "3RRR",
-            Machine::FourRrr => "4RRR",
-            Machine::Prrr2Rrr => "(P)RRR+2RRR",
-        }
-    }
-
-    /// Parses a name written by [`Machine::name`].
-    pub fn parse(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|m| m.name() == s)
-    }
-
-    /// Whether the machine has the 3RRR's geometry (the 3RRR and the (P)RRR+2RRR).
-    pub fn is_three_family(self) -> bool {
-        !matches!(self, Machine::FourRrr)
-    }
-}
+pub use crate::paper::Machine;
 
 /// One cell of Table 2.
 #[derive(Clone, Debug, PartialEq)]
