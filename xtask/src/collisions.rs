@@ -59,7 +59,11 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
         ok &= common::print_checks(&agreement::collision::checks(&r));
         reports.push(r);
     }
-    let claims = agreement::collision::claim_checks(&reports);
+    // The paper's claim about the reach, a finding as in the report (it never fails the command).
+    let claims: Vec<_> = agreement::collision::claim_checks(&reports)
+        .into_iter()
+        .map(|c| c.finding())
+        .collect();
     if !claims.is_empty() {
         say!("paper:");
         ok &= common::print_checks(&claims);

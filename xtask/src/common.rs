@@ -123,6 +123,16 @@ pub fn resolve(flag: &str, args: &[String]) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
+/// Resolves one scenario argument that must name exactly one file: a path or a bundled
+/// scenario's name (see [`resolve`]; a pattern must match one file).
+pub fn resolve_one(flag: &str, arg: &str) -> Result<PathBuf> {
+    let mut v = resolve(flag, std::slice::from_ref(&arg.to_string()))?;
+    match v.len() {
+        1 => Ok(v.remove(0)),
+        n => bail!("{flag} {arg}: names {n} scenarios, this command takes one"),
+    }
+}
+
 /// Minimal glob over one directory level: `dir/pattern` with `*` and `?` in the file name
 /// (dot-files are never matched).
 fn glob_paths(flag: &str, pattern: &str) -> Result<Vec<PathBuf>> {
@@ -200,29 +210,39 @@ pub fn unique_names(sc: &[Scenario]) -> Result<()> {
     Ok(())
 }
 
-/// Prints one line per check (verdict, scenario, name, value, tolerance, detail); whether all
-/// passed.
+/// One check as a line: verdict (PASS/FAIL, or HOLDS/DIFFERS for a finding about the paper),
+/// scenario, name, value and tolerance as the report prints them (`yes`/`no` for a yes/no
+/// finding, `≤`/`≥` before a tolerance), detail.
+pub fn check_line(c: &Check) -> String {
+    use pkm_harness::report::markdown::{check_tolerance, check_value};
+    format!(
+        "{:<7} {:<10} {:<62} {:>14}  {:<16}  {}",
+        c.verdict(),
+        c.scenario,
+        c.name,
+        check_value(c),
+        check_tolerance(c),
+        c.detail
+    )
+}
+
+/// Prints one line per check ([`check_line`]); whether every agreement check passed (a finding
+/// about the paper never fails a command).
 pub fn print_checks(checks: &[Check]) -> bool {
-    let mut ok = true;
     for c in checks {
-        let pass = c.passed();
-        ok &= pass;
-        emit(format_args!(
-            "  [{}] {} {}: {:.3e} (tol {:.1e}{}) — {}",
-            if pass { "pass" } else { "FAIL" },
-            c.scenario,
-            c.name,
-            c.value,
-            c.tolerance,
-            if c.unit.is_empty() {
-                String::new()
-            } else {
-                format!(" {}", c.unit)
-            },
-            c.detail
-        ));
+        emit(format_args!("  {}", check_line(c)));
     }
-    ok
+    checks.iter().all(|c| !c.fails_run())
+}
+
+/// The version line of every command: the package version and the git revision of the working
+/// directory when known (as the report's provenance gives it).
+pub fn version() -> String {
+    format!(
+        "{}, revision {}",
+        pkm_harness::report::provenance::package_version(),
+        pkm_harness::report::provenance::revision()
+    )
 }
 
 #[cfg(test)]

@@ -33,6 +33,7 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
     }
     tables::write_atomic(&a.out, &tables::energy_csv(&res)?)?;
+    print_table(&res);
     say!(
         "{} cells, {samples} samples in {secs:.2} s ({:.2e} samples/s on {} threads); wrote {}",
         res.len(),
@@ -41,4 +42,34 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
         a.out.display()
     );
     Ok(Outcome::Passed)
+}
+
+/// The sweep as a table on stdout: one line per (scenario, φ, δ), the total energy under every
+/// accounting (J) and the peak actuator torque (N·m).
+fn print_table(res: &[sweep::CellResult]) {
+    use pkm_harness::energy::Accounting;
+    use pkm_harness::report::markdown::num;
+    let mut head = format!("{:<14} {:>8} {:>8}", "scenario", "φ (°)", "δ (m)");
+    for acc in Accounting::ALL {
+        head += &format!(" {:>18}", format!("{} (J)", acc.name()));
+    }
+    head += &format!(" {:>16}", "peak τ (N·m)");
+    say!("{head}");
+    for r in res {
+        let t = &r.totals;
+        let mut line = format!(
+            "{:<14} {:>8} {:>8}",
+            r.scenario,
+            num(r.cell.phi.to_degrees()),
+            r.cell.delta.map(num).unwrap_or_else(|| "—".into())
+        );
+        for e in t.energy {
+            line += &format!(" {:>18}", num(e));
+        }
+        line += &format!(
+            " {:>16}",
+            num(t.peak_torque.iter().copied().fold(0.0, f64::max))
+        );
+        say!("{line}");
+    }
 }

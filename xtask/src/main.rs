@@ -63,8 +63,19 @@ enum Cmd {
     Test(test::Args),
 }
 
+/// The command line with `--version` on every command (the version line carries the git
+/// revision, known only at run time).
+fn parse() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    // clap keeps the version as a `&'static str`; the line is built once per process.
+    let version: &'static str = Box::leak(common::version().into_boxed_str());
+    let cmd = Cli::command().version(version).propagate_version(true);
+    let matches = cmd.get_matches();
+    Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = parse();
     let limits = Limits::allowing_large(cli.allow_large);
     let res = match cli.cmd {
         Cmd::Validate(a) => validate::run(a, &limits),

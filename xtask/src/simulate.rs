@@ -35,7 +35,7 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
         let r = match simulation::validate_scenario(s) {
             Ok(r) => r,
             Err(e @ Error::Diverged { .. }) => {
-                say!("  [FAIL] {} simulation: {e}", s.name);
+                say!("  {:<7} {:<10} simulation: {e}", "FAIL", s.name);
                 ok = false;
                 continue;
             }

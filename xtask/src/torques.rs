@@ -1,6 +1,6 @@
 //! `cargo xtask torques`: analytic inverse dynamics at user-given platform states.
 
-use crate::common::Outcome;
+use crate::common::{self, Outcome};
 use anyhow::Result;
 use pkm_harness::scenario::Limits;
 use pkm_harness::scenario::{output, Scenario};
@@ -10,9 +10,9 @@ use std::path::PathBuf;
 /// Arguments of `torques`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scenario file describing the mechanism.
+    /// Scenario describing the mechanism: a file or a bundled scenario's name (`3rrr`).
     #[arg(long)]
-    scenario: PathBuf,
+    scenario: String,
     /// Input CSV with the columns x,y,phi,xd,yd,phid,xdd,ydd,phidd (m, rad, and rates).
     #[arg(long)]
     states: PathBuf,
@@ -26,7 +26,8 @@ pub struct Args {
 pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
     let resolved = output::check_file(&a.out)?;
     let _lock = output::Lock::acquire(&resolved)?;
-    let sc = Scenario::from_file_with(&a.scenario, limits)?;
+    let path = common::resolve_one("--scenario", &a.scenario)?;
+    let sc = Scenario::from_file_with(&path, limits)?;
     let st = tables::read_states(&a.states)?;
     let csv = tables::torques_csv(&sc.mechanism, &st, &a.states.display().to_string())?;
     tables::write_atomic(&a.out, &csv)?;

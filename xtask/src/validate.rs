@@ -44,16 +44,7 @@ pub struct Args {
 }
 
 fn line(c: &Check) -> String {
-    format!(
-        "{:<7} {:<10} {:<62} {:>11.3e} {:<6} tol {:>8.1e}  {}",
-        c.verdict(),
-        c.scenario,
-        c.name,
-        c.value,
-        c.unit,
-        c.tolerance,
-        c.detail
-    )
+    common::check_line(c)
 }
 
 /// Progress bars on stderr, one per stage, each closed with its duration.

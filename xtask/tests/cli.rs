@@ -184,7 +184,12 @@ fn simulate_writes_the_series_and_fails_on_a_wrong_mass() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
-    assert!(text(&o.stdout).contains("[FAIL] small_wrong_mass actuator 1 torque rel. max error"));
+    let s = text(&o.stdout);
+    assert!(
+        s.lines().any(|l| l.trim_start().starts_with("FAIL ")
+            && l.contains("small_wrong_mass actuator 1 torque rel. max error")),
+        "{s}"
+    );
 }
 
 fn xtask_env(args: &[&str], env: &[(&str, &str)]) -> Output {
@@ -800,7 +805,7 @@ fn a_diverging_simulation_is_exit_1_in_simulate_as_in_validate() {
         text(&o.stderr)
     );
     assert!(
-        text(&o.stdout).contains("[FAIL] small simulation:"),
+        text(&o.stdout).contains("FAIL    small      simulation:"),
         "{}",
         text(&o.stdout)
     );
@@ -818,4 +823,148 @@ fn a_diverging_simulation_is_exit_1_in_simulate_as_in_validate() {
         text(&o.stdout),
         text(&o.stderr)
     );
+}
+
+#[test]
+fn torques_takes_a_bundled_name_like_validate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let states = states_csv(tmp.path());
+    let out = tmp.path().join("t.csv");
+    let o = xtask(&[
+        "torques",
+        "--scenario",
+        "3rrr",
+        "--states",
+        states.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // The bundled 3RRR has three actuators: a header and two states, each with three torques.
+    let csv = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    assert!(csv.lines().next().unwrap().contains("tau_3"), "{csv}");
+    // An unknown name is one clear line naming the flag and the argument.
+    let o = xtask(&[
+        "torques",
+        "--scenario",
+        "no_such_machine",
+        "--states",
+        states.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_exit(&o, 2, "--scenario no_such_machine: no such file");
+}
+
+#[test]
+fn a_missing_file_is_named_once_with_its_cause_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let missing = tmp.path().join("missing.csv");
+    let o = xtask(&[
+        "torques",
+        "--scenario",
+        "tests/data/small.toml",
+        "--states",
+        missing.to_str().unwrap(),
+        "--out",
+        tmp.path().join("t.csv").to_str().unwrap(),
+    ]);
+    assert_exit(&o, 2, "missing.csv");
+    let err = text(&o.stderr);
+    assert_eq!(err.matches("os error 2").count(), 1, "{err}");
+    assert_eq!(err.matches("missing.csv").count(), 1, "{err}");
+}
+
+#[test]
+fn energy_prints_its_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("e.csv");
+    let o = xtask(&[
+        "energy",
+        "--scenario",
+        "tests/data/small.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let s = text(&o.stdout);
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let cells = csv.lines().count() - 1;
+    assert!(cells >= 2, "{csv}");
+    // A header naming every accounting with its unit, one line per cell, the summary line.
+    let head = s.lines().next().unwrap();
+    for acc in [
+        "net (J)",
+        "absolute (J)",
+        "no_regeneration (J)",
+        "shared_bus (J)",
+    ] {
+        assert!(head.contains(acc), "{head}");
+    }
+    assert_eq!(s.lines().count(), 1 + cells + 1, "{s}");
+    assert!(s.lines().last().unwrap().contains("wrote"), "{s}");
+}
+
+#[test]
+fn collisions_prints_verdicts_as_the_report_does() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = xtask(&[
+        "collisions",
+        "--scenario",
+        "tests/data/small.toml",
+        "--out",
+        tmp.path().join("c").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let s = text(&o.stdout);
+    assert!(!s.contains("[pass]") && !s.contains("[FAIL]"), "{s}");
+    assert!(!s.contains("(tol "), "{s}");
+    let checks: Vec<&str> = s
+        .lines()
+        .map(str::trim_start)
+        .filter(|l| l.starts_with("PASS ") || l.starts_with("FAIL "))
+        .collect();
+    assert!(!checks.is_empty(), "{s}");
+    // A tolerance carries its comparison; a yes/no check prints yes or no, not 1.000e0.
+    for l in &checks {
+        assert!(
+            l.contains('≤') || l.contains('≥') || l.contains("holds"),
+            "{l}"
+        );
+    }
+    let yes_no: Vec<&&str> = checks.iter().filter(|l| l.contains(" holds ")).collect();
+    assert!(!yes_no.is_empty(), "{s}");
+    for l in yes_no {
+        assert!(l.contains(" yes ") || l.contains(" no "), "{l}");
+        assert!(!l.contains("e0"), "{l}");
+    }
+}
+
+#[test]
+fn every_command_has_a_version() {
+    let mut seen = 0;
+    for cmd in [
+        None,
+        Some("validate"),
+        Some("torques"),
+        Some("energy"),
+        Some("simulate"),
+        Some("collisions"),
+        Some("calibrate"),
+        Some("explore"),
+        Some("export-mjcf"),
+        Some("test"),
+    ] {
+        let mut args: Vec<&str> = cmd.into_iter().collect();
+        args.push("--version");
+        let o = xtask(&args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", text(&o.stderr));
+        let s = text(&o.stdout);
+        assert!(s.contains(env!("CARGO_PKG_VERSION")), "{args:?}: {s}");
+        // The revision as the report's provenance gives it (a hash, or why it is unknown).
+        assert!(s.contains("revision "), "{args:?}: {s}");
+        seen += 1;
+    }
+    assert_eq!(seen, 10);
 }
