@@ -217,13 +217,33 @@ pub fn validate_suite(
     let (maps, optima) = maps_and_optimum(&suite.scenarios, &raw, &settings, progress);
     let paper = compare_with_paper(suite, &raw);
     progress.begin("report", 1);
-    let report = assemble(suite, full, &settings, &raw, scored, maps, optima, &paper)?;
+    let mut report = assemble(suite, full, &settings, &raw, scored, maps, optima, &paper)?;
+    animations(&mut report, &suite.scenarios);
     let written = match out {
         Some(dir) => report.write(dir)?,
         None => Vec::new(),
     };
     progress.end();
     Ok(Validation { report, written })
+}
+
+/// Stage 6: each scenario moving along its path at its sweep's first cell (geometry and
+/// clearances from `agreement::motion`), as an animation subsection of its section.
+fn animations(report: &mut Report, scenarios: &[Scenario]) {
+    let motions: Vec<_> = scenarios
+        .par_iter()
+        .map(|sc| {
+            let phi = sc.sweep.phi.first().copied().unwrap_or(0.0);
+            let delta = sc.sweep.delta.first().copied();
+            agreement::motion::motion(sc, phi, delta, pkm_report::animation::FRAMES)
+        })
+        .collect();
+    for (sc, m) in scenarios.iter().zip(&motions) {
+        if let Some(sec) = report.scenario_mut(&sc.name) {
+            sec.subsections
+                .push(pkm_report::animation::section(&sc.name, m));
+        }
+    }
 }
 
 /// One sweep cell's result, or why the cell failed.

@@ -6,6 +6,7 @@ pub mod benchmarks;
 pub mod calibration;
 pub mod collision;
 pub mod maps;
+pub mod motion;
 pub mod paper;
 pub mod reference;
 pub mod sensors;
