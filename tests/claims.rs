@@ -17,8 +17,8 @@ use pkm_harness::scenario::Scenario;
 use std::path::Path;
 use std::time::Instant;
 
-#[test]
-fn calibration_and_report_give_the_same_verdicts_on_the_fitted_machines() {
+/// A small calibration on a coarse raster (all cells fitted), and the paper's table.
+fn small_calibration() -> (calibration::CalibrationReport, PaperTable) {
     let s = |n: &str| Scenario::from_file(format!("scenarios/{n}.toml")).expect("bundled scenario");
     let mut t = Template::from_scenarios(&s("3rrr"), &s("4rrr"), &s("prrr_2rrr")).unwrap();
     // A coarse raster (4 lines 0.05 m apart, dt 20 ms): the claims do not need the fine one.
@@ -37,6 +37,12 @@ fn calibration_and_report_give_the_same_verdicts_on_the_fitted_machines() {
     cfg.profile_points = 3;
     cfg.heldout = false;
     let rep = calibration::run(&cfg, &table, t, &Silent, Instant::now()).unwrap();
+    (rep, table)
+}
+
+#[test]
+fn calibration_and_report_give_the_same_verdicts_on_the_fitted_machines() {
+    let (rep, table) = small_calibration();
     let fit = rep.primary().unwrap();
     // The fitted machines as the validation sees them: scenario files, swept cell by cell.
     let scenarios: Vec<Scenario> = render::fitted_scenarios(&rep, fit)
@@ -79,4 +85,43 @@ fn calibration_and_report_give_the_same_verdicts_on_the_fitted_machines() {
         assert!(p.outcome.as_ref().is_ok_and(|ch| ch.passed()), "{}", r.id);
         assert!(c.paper.holds, "{}", r.id);
     }
+}
+
+/// `params.csv` is tidy: a fixed header, a number (and only a number) in `value`, anything else
+/// in `text`, never both and never neither; each claim's verdict is text.
+#[test]
+fn calibration_params_csv_keeps_numbers_and_text_apart() {
+    let (rep, _) = small_calibration();
+    let csv = String::from_utf8(render::params_csv(&rep).unwrap()).unwrap();
+    let mut rdr = csv::Reader::from_reader(csv.as_bytes());
+    let head: Vec<String> = rdr.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(head, ["fit", "quantity", "value", "unit", "text", "note"]);
+    let (mut numbers, mut texts, mut claims) = (0, 0, 0);
+    for r in rdr.records() {
+        let r = r.unwrap();
+        let (value, text) = (&r[2], &r[4]);
+        assert!(value.is_empty() != text.is_empty(), "{r:?}");
+        if !value.is_empty() {
+            let v: f64 = value.parse().unwrap_or_else(|_| panic!("{r:?}"));
+            assert!(v.is_finite(), "{r:?}");
+            numbers += 1;
+        } else {
+            assert!(text.parse::<f64>().is_err(), "{r:?}");
+            assert!(r[3].is_empty(), "a text value has no unit: {r:?}");
+            texts += 1;
+        }
+        if r[1].starts_with("claim: ") {
+            assert!(
+                ["HOLDS", "DIFFERS", "not evaluated"].contains(&text),
+                "{r:?}"
+            );
+            claims += 1;
+        }
+    }
+    // Two fits (the baseline and the fit on every cell), each with every claim.
+    assert_eq!(claims, 2 * CLAIMS.len());
+    assert!(
+        numbers > 20 && texts > claims,
+        "{numbers} numbers, {texts} texts"
+    );
 }

@@ -429,11 +429,13 @@ pub fn cells_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
     w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
 }
 
-/// Fitted parameters and summary numbers as CSV: `fit,quantity,value,unit,note`.
+/// Fitted parameters and summary numbers as CSV: `fit,quantity,value,unit,text,note`, a
+/// number in `value` (unit in `unit`) or a non-numeric value (working modes, names, a claim's
+/// HOLDS/DIFFERS) in `text`, never both.
 pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
-    w.write_record(["fit", "quantity", "value", "unit", "note"])
+    w.write_record(["fit", "quantity", "value", "unit", "text", "note"])
         .map_err(e)?;
     for f in [
         Some(&report.baseline),
@@ -444,8 +446,15 @@ pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
     .flatten()
     {
         let b = &f.fit.best;
+        // A number goes to `value` (with its unit), anything else (working modes, names,
+        // verdicts) to `text`: the `value` column is numeric only.
         let mut row = |q: &str, v: String, u: &str, n: String| {
-            w.write_record([f.id.as_str(), q, v.as_str(), u, n.as_str()])
+            let (num, text) = if v.parse::<f64>().is_ok() {
+                (v.as_str(), "")
+            } else {
+                ("", v.as_str())
+            };
+            w.write_record([f.id.as_str(), q, num, u, text, n.as_str()])
         };
         for id in ParamId::ALL {
             let note = f
@@ -538,7 +547,7 @@ pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
         for c in &f.claims {
             row(
                 &format!("claim: {}", c.name),
-                c.model.holds.to_string(),
+                c.model.verdict().to_string(),
                 "",
                 c.model.detail.clone(),
             )
