@@ -347,20 +347,31 @@ fn heat_maps_part(
         );
         s.data(
             format!("{name}.csv"),
-            format!("bins of the φ = {p} map (centre x, y; mean E(n); empty: no sample)"),
-            csv_bytes(&["x_m", "y_m", "mean_sample_energy_j"], &map_bin_rows(m))?,
+            format!("bins of the φ = {p} map (φ; centre x, y; mean E(n); empty: no sample)"),
+            csv_bytes(
+                &["phi_deg", "x_m", "y_m", "mean_sample_energy_j"],
+                &map_bin_rows(m),
+            )?,
         );
     }
     Ok(())
 }
 
-/// A map's bins row by row: centre x and y (m) and mean per-sample energy (J, empty: no sample).
+/// φ (rad) in degrees rounded to 1e-6° for a CSV column (30°, not 29.999999999999996°).
+fn phi_deg(phi: f64) -> f64 {
+    (phi.to_degrees() * 1e6).round() / 1e6
+}
+
+/// A map's bins row by row: φ (degrees), centre x and y (m) and mean per-sample energy (J,
+/// empty: no sample).
 fn map_bin_rows(m: &MapRun) -> Vec<Vec<String>> {
     let mut rows = Vec::new();
+    let phi = fmt(phi_deg(m.phi));
     for iy in 0..m.grid.ny {
         for ix in 0..m.grid.nx {
             let (x, y) = m.grid.centre(ix, iy);
             rows.push(vec![
+                phi.clone(),
                 fmt(x),
                 fmt(y),
                 opt_fmt(m.grid.values[iy * m.grid.nx + ix]),
@@ -371,7 +382,7 @@ fn map_bin_rows(m: &MapRun) -> Vec<Vec<String>> {
 }
 
 /// The energy of each raster line against its y (J against m), one curve per φ, as a figure
-/// and a CSV with one column per φ; `profiles` is not empty.
+/// and a CSV with one row per (φ, line); `profiles` is not empty.
 fn profiles_part(
     s: &mut Section,
     sc: &Scenario,
@@ -402,24 +413,20 @@ fn profiles_part(
             &lines,
         )?,
     );
-    let mut header = vec!["y_m".to_string()];
-    header.extend(profiles.iter().map(|r| {
-        format!(
-            "energy_phi{}_j",
-            deg(r.phi.to_degrees()).trim_end_matches('°')
-        )
-    }));
-    let rows: Vec<Vec<String>> = (0..profiles[0].lines.len())
-        .map(|k| {
-            let mut row = vec![fmt(profiles[0].lines[k].0)];
-            row.extend(profiles.iter().map(|r| fmt(r.lines[k].1)));
-            row
+    // Long format: one row per (φ, line).
+    let rows: Vec<Vec<String>> = profiles
+        .iter()
+        .flat_map(|r| {
+            let phi = fmt(phi_deg(r.phi));
+            r.lines
+                .iter()
+                .map(move |l| vec![phi.clone(), fmt(l.0), fmt(l.1)])
         })
         .collect();
-    let h: Vec<&str> = header.iter().map(String::as_str).collect();
+    let h = ["phi_deg", "y_m", "line_energy_j"];
     s.data(
         format!("{dir}/energy_vs_y.csv"),
-        "energy of each horizontal line (Σ E(n) over its samples) per φ",
+        "energy of each horizontal line (Σ E(n) over its samples), one row per (φ, line)",
         csv_bytes(&h, &rows)?,
     );
     Ok(())
