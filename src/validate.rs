@@ -21,7 +21,9 @@
 //! 6. `design_study` — when a design space is given, every design of it screened and its
 //!    Pareto front, with the reference machines placed on it (`pkm_explore::study::screen_all`);
 //! 7. `assemble` — the report's sections from those results (the report renders, it does not
-//!    compute).
+//!    compute);
+//! 8. `animations` — each scenario moving along its path (`agreement::motion`), added to its
+//!    section as an animated SVG.
 
 use pkm_agreement::maps::{self, MapRun};
 use pkm_agreement::paper::{EnergyTable, PaperComparison};
@@ -249,6 +251,7 @@ pub fn validate_suite(
         let sec = pkm_report::explore::design_study_section(space, st)?;
         report.sections.push(sec);
     }
+    animations(&mut report, &suite.scenarios);
     let written = match out {
         Some(dir) => report.write(dir)?,
         None => Vec::new(),
@@ -257,7 +260,7 @@ pub fn validate_suite(
     Ok(Validation { report, written })
 }
 
-/// Stage 5: the design space's screening, its front and the reference machines on it (`None`
+/// Stage 6: the design space's screening, its front and the reference machines on it (`None`
 /// without a space).
 fn design_study(
     suite: &Suite,
@@ -270,6 +273,25 @@ fn design_study(
     let st = pkm_explore::study::screen_all(space)?;
     progress.end();
     Ok(Some(st))
+}
+
+/// Stage 8: each scenario moving along its path at its sweep's first cell (geometry and
+/// clearances from `agreement::motion`), as an animation subsection of its section.
+fn animations(report: &mut Report, scenarios: &[Scenario]) {
+    let motions: Vec<_> = scenarios
+        .par_iter()
+        .map(|sc| {
+            let phi = sc.sweep.phi.first().copied().unwrap_or(0.0);
+            let delta = sc.sweep.delta.first().copied();
+            agreement::motion::motion(sc, phi, delta, pkm_report::animation::FRAMES)
+        })
+        .collect();
+    for (sc, m) in scenarios.iter().zip(&motions) {
+        if let Some(sec) = report.scenario_mut(&sc.name) {
+            sec.subsections
+                .push(pkm_report::animation::section(&sc.name, m));
+        }
+    }
 }
 
 /// One sweep cell's result, or why the cell failed.
@@ -603,7 +625,7 @@ fn drives_section(studies: &DriveStudies) -> Result<Section, Error> {
     pkm_report::drives::drives_section(studies, checks)
 }
 
-/// Stage 6: the report from the computed results — one section per scenario, the orientation
+/// Stage 7: the report from the computed results — one section per scenario, the orientation
 /// claim, the paper comparison, the fitted machines, the optimum search. Its arguments are the
 /// results of the stages before it, one each.
 #[allow(clippy::too_many_arguments)]

@@ -7,6 +7,7 @@ pub mod calibration;
 pub mod collision;
 pub mod drives;
 pub mod maps;
+pub mod motion;
 pub mod paper;
 pub mod reference;
 pub mod sensors;

@@ -233,7 +233,7 @@ fn fit_guide_table(out: &mut String, f: &FitReport) {
                     .unwrap_or_else(|| "a cell is unreachable or singular".into()),
                 g.delta_claim
                     .as_ref()
-                    .map(|c| format!("{} — {}", if c.holds { "holds" } else { "FAILS" }, c.detail))
+                    .map(|c| format!("{} — {}", c.verdict(), c.detail))
                     .unwrap_or_else(|| "—".into())
             );
         }
@@ -250,9 +250,9 @@ fn fit_claims_and_cells(out: &mut String, f: &FitReport) {
             out,
             "| {} | {} — {} | {} — {} |",
             c.name,
-            if c.paper.holds { "holds" } else { "FAILS" },
+            c.paper.verdict(),
             c.paper.detail,
-            if c.model.holds { "holds" } else { "FAILS" },
+            c.model.verdict(),
             c.model.detail
         );
     }
@@ -321,15 +321,23 @@ pub fn markdown(report: &CalibrationReport) -> String {
             "Collision check on the bundled guesses (every cell of each machine): {line}.\n"
         );
     }
-    let _ = writeln!(out, "| claim | paper's table | bundled guesses |");
-    let _ = writeln!(out, "|---|---|---|");
+    let _ = writeln!(
+        out,
+        "The paper's claims are decided exactly as in the validation report (one definition, `pkm_agreement::paper::CLAIMS`):\n"
+    );
+    let _ = writeln!(
+        out,
+        "| claim | decided by | paper's table | bundled guesses |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|");
     for c in &base.claims {
         let _ = writeln!(
             out,
-            "| {} | {} | {} — {} |",
+            "| {} | {} | {} | {} — {} |",
             c.name,
-            if c.paper.holds { "holds" } else { "FAILS" },
-            if c.model.holds { "holds" } else { "FAILS" },
+            c.definition.definition,
+            c.paper.verdict(),
+            c.model.verdict(),
             c.model.detail
         );
     }
@@ -421,11 +429,13 @@ pub fn cells_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
     w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
 }
 
-/// Fitted parameters and summary numbers as CSV: `fit,quantity,value,unit,note`.
+/// Fitted parameters and summary numbers as CSV: `fit,quantity,value,unit,text,note`, a
+/// number in `value` (unit in `unit`) or a non-numeric value (working modes, names, a claim's
+/// HOLDS/DIFFERS) in `text`, never both.
 pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
-    w.write_record(["fit", "quantity", "value", "unit", "note"])
+    w.write_record(["fit", "quantity", "value", "unit", "text", "note"])
         .map_err(e)?;
     for f in [
         Some(&report.baseline),
@@ -436,8 +446,15 @@ pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
     .flatten()
     {
         let b = &f.fit.best;
+        // A number goes to `value` (with its unit), anything else (working modes, names,
+        // verdicts) to `text`: the `value` column is numeric only.
         let mut row = |q: &str, v: String, u: &str, n: String| {
-            w.write_record([f.id.as_str(), q, v.as_str(), u, n.as_str()])
+            let (num, text) = if v.parse::<f64>().is_ok() {
+                (v.as_str(), "")
+            } else {
+                ("", v.as_str())
+            };
+            w.write_record([f.id.as_str(), q, num, u, text, n.as_str()])
         };
         for id in ParamId::ALL {
             let note = f
@@ -530,7 +547,7 @@ pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
         for c in &f.claims {
             row(
                 &format!("claim: {}", c.name),
-                c.model.holds.to_string(),
+                c.model.verdict().to_string(),
                 "",
                 c.model.detail.clone(),
             )

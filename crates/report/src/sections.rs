@@ -360,20 +360,31 @@ fn heat_maps_part(
         );
         s.data(
             format!("{name}.csv"),
-            format!("bins of the φ = {p} map (centre x, y; mean E(n); empty: no sample)"),
-            csv_bytes(&["x_m", "y_m", "mean_sample_energy_j"], &map_bin_rows(m))?,
+            format!("bins of the φ = {p} map (φ; centre x, y; mean E(n); empty: no sample)"),
+            csv_bytes(
+                &["phi_deg", "x_m", "y_m", "mean_sample_energy_j"],
+                &map_bin_rows(m),
+            )?,
         );
     }
     Ok(())
 }
 
-/// A map's bins row by row: centre x and y (m) and mean per-sample energy (J, empty: no sample).
+/// φ (rad) in degrees rounded to 1e-6° for a CSV column (30°, not 29.999999999999996°).
+fn phi_deg(phi: f64) -> f64 {
+    (phi.to_degrees() * 1e6).round() / 1e6
+}
+
+/// A map's bins row by row: φ (degrees), centre x and y (m) and mean per-sample energy (J,
+/// empty: no sample).
 fn map_bin_rows(m: &MapRun) -> Vec<Vec<String>> {
     let mut rows = Vec::new();
+    let phi = fmt(phi_deg(m.phi));
     for iy in 0..m.grid.ny {
         for ix in 0..m.grid.nx {
             let (x, y) = m.grid.centre(ix, iy);
             rows.push(vec![
+                phi.clone(),
                 fmt(x),
                 fmt(y),
                 opt_fmt(m.grid.values[iy * m.grid.nx + ix]),
@@ -384,7 +395,7 @@ fn map_bin_rows(m: &MapRun) -> Vec<Vec<String>> {
 }
 
 /// The energy of each raster line against its y (J against m), one curve per φ, as a figure
-/// and a CSV with one column per φ; `profiles` is not empty.
+/// and a CSV with one row per (φ, line); `profiles` is not empty.
 fn profiles_part(
     s: &mut Section,
     sc: &Scenario,
@@ -415,24 +426,20 @@ fn profiles_part(
             &lines,
         )?,
     );
-    let mut header = vec!["y_m".to_string()];
-    header.extend(profiles.iter().map(|r| {
-        format!(
-            "energy_phi{}_j",
-            deg(r.phi.to_degrees()).trim_end_matches('°')
-        )
-    }));
-    let rows: Vec<Vec<String>> = (0..profiles[0].lines.len())
-        .map(|k| {
-            let mut row = vec![fmt(profiles[0].lines[k].0)];
-            row.extend(profiles.iter().map(|r| fmt(r.lines[k].1)));
-            row
+    // Long format: one row per (φ, line).
+    let rows: Vec<Vec<String>> = profiles
+        .iter()
+        .flat_map(|r| {
+            let phi = fmt(phi_deg(r.phi));
+            r.lines
+                .iter()
+                .map(move |l| vec![phi.clone(), fmt(l.0), fmt(l.1)])
         })
         .collect();
-    let h: Vec<&str> = header.iter().map(String::as_str).collect();
+    let h = ["phi_deg", "y_m", "line_energy_j"];
     s.data(
         format!("{dir}/energy_vs_y.csv"),
-        "energy of each horizontal line (Σ E(n) over its samples) per φ",
+        "energy of each horizontal line (Σ E(n) over its samples), one row per (φ, line)",
         csv_bytes(&h, &rows)?,
     );
     Ok(())
@@ -522,32 +529,71 @@ fn fits_part(s: &mut Section, cmp: &PaperComparison) {
     });
 }
 
-/// The paper's claims on its own table and on this run under each accounting; the primary
-/// accounting's are the section's checks.
+/// The paper's claims, each with the paper's words and its definition beside its verdicts, on
+/// its own table and on this run under each accounting; the primary accounting's are the
+/// section's checks.
 fn claims_part(s: &mut Section, cmp: &PaperComparison) {
     let primary = cmp.primary;
-    let mut claim_rows = Vec::new();
-    let statements: Vec<&str> = cmp.paper_claims.iter().map(|c| c.statement).collect();
-    for (k, st) in statements.iter().enumerate() {
-        let show = |c: &paper::Claim| match &c.outcome {
-            Ok(ch) => format!("{} ({})", ch.verdict(), super::markdown::check_value(ch)),
-            Err(why) => format!("not evaluated: {why}"),
-        };
-        let mut row = vec![st.to_string(), show(&cmp.paper_claims[k])];
-        row.extend(cmp.claims.iter().map(|(_, cs)| show(&cs[k])));
-        claim_rows.push(row);
-    }
-    let mut header = vec!["the paper's claim", "on the paper's own table"];
+    let show = |c: &paper::Claim| match &c.outcome {
+        Ok(ch) => format!("{} ({})", ch.verdict(), super::markdown::check_value(ch)),
+        Err(why) => format!("not evaluated: {why}"),
+    };
+    let primary_claims = cmp
+        .claims
+        .iter()
+        .find(|(a, _)| *a == primary)
+        .map(|(_, cs)| cs.as_slice())
+        .unwrap_or(&[]);
+    let defined: Vec<Vec<String>> = cmp
+        .paper_claims
+        .iter()
+        .enumerate()
+        .map(|(k, pc)| {
+            vec![
+                pc.statement.clone(),
+                pc.definition.quote.to_string(),
+                pc.definition.definition.to_string(),
+                show(pc),
+                primary_claims.get(k).map(show).unwrap_or_default(),
+            ]
+        })
+        .collect();
+    s.text(format!(
+        "The paper's qualitative claims: the paper's words, the test that decides each (one \
+         definition, `pkm_agreement::paper::CLAIMS`, which the calibration uses too), and the \
+         verdict on the paper's own table and on this run under the primary accounting `{}`:",
+        primary.name()
+    ));
+    let this_run = format!("this run, `{}`", primary.name());
+    s.text(table(
+        &[
+            "the paper's claim",
+            "the paper's words",
+            "decided by",
+            "on the paper's own table",
+            &this_run,
+        ],
+        &defined,
+    ));
+    let rows: Vec<Vec<String>> = cmp
+        .paper_claims
+        .iter()
+        .enumerate()
+        .map(|(k, pc)| {
+            let mut row = vec![pc.definition.name.to_string()];
+            row.extend(cmp.claims.iter().map(|(_, cs)| show(&cs[k])));
+            row
+        })
+        .collect();
     let names: Vec<String> = cmp
         .claims
         .iter()
-        .map(|(a, _)| format!("this run, `{}`", a.name()))
+        .map(|(a, _)| format!("`{}`", a.name()))
         .collect();
+    let mut header = vec!["claim"];
     header.extend(names.iter().map(String::as_str));
-    s.text(
-        "The paper's qualitative claims, on its own table and on this run under each accounting:",
-    );
-    s.text(table(&header, &claim_rows));
+    s.text("The same claims on this run under every accounting:");
+    s.text(table(&header, &rows));
     s.text(format!(
         "The findings below (and in the summary) are this run's under the primary accounting \
          `{}`; HOLDS means this run reproduces the claim, DIFFERS that it does not.",
