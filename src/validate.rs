@@ -4,8 +4,9 @@
 //! collected in input order, so they do not depend on the thread count):
 //! 1. `engines_and_sweep` — three independent stages run side by side (`rayon::join`): the
 //!    analytic Table-2 sweep of every scenario and fitted machine, the closed-chain Rapier
-//!    simulation (`simulation::validate_scenario`) and the link-collision sweep
-//!    (`collision::validate_scenario`) of every scenario;
+//!    simulation at settings its convergence study certifies (`agreement::study::certify`),
+//!    the link-collision sweep (`collision::validate_scenario`) of every scenario, and the
+//!    engine's public benchmarks (`agreement::benchmarks::certify_engine`);
 //! 2. `score` — per scenario: the analytic self-checks, the torque check against the
 //!    independent Lagrange formulation (`agreement::reference`), the simulation's and the
 //!    collision sweep's checks (`agreement::simulation`, `agreement::collision`), and the
@@ -18,11 +19,12 @@
 //! 5. `assemble` — the report's sections from those results (the report renders, it does not
 //!    compute).
 
+use pkm_agreement::benchmarks::BenchmarkRun;
 use pkm_agreement::maps::{self, MapRun};
 use pkm_agreement::paper::{EnergyTable, PaperComparison};
+use pkm_agreement::study::Certified;
 use pkm_agreement::{self as agreement, Check};
 use pkm_engines::collision::{self, CollisionReport, PhiInterval};
-use pkm_engines::simulation::{self, SimulationReport};
 use pkm_model::energy::Accounting;
 use pkm_model::error::Error;
 use pkm_model::optimum::{self, Optimum, SearchSpace, Settings};
@@ -132,6 +134,9 @@ pub struct Suite {
     pub paper_table: EnergyTable,
     /// Where Table 2 came from, as the report names it (e.g. its path).
     pub paper_source: String,
+    /// The folder holding the benchmark reference tables (`andrews_reference.csv`,
+    /// `four_bar_reference.csv`); `None`: no engine-certification section.
+    pub benchmarks: Option<PathBuf>,
 }
 
 impl Suite {
@@ -159,6 +164,7 @@ impl Suite {
             fitted,
             paper_table,
             paper_source: paper_source.into(),
+            benchmarks: None,
         })
     }
 
@@ -175,12 +181,23 @@ impl Suite {
         };
         let scenarios = load(&opts.scenarios)?;
         let fitted = load(&opts.fitted)?;
-        Suite::new(
+        let mut suite = Suite::new(
             scenarios,
             fitted,
             EnergyTable::load_csv(&opts.paper_table)?,
             opts.paper_table.display().to_string(),
-        )
+        )?;
+        // The benchmark references live beside the paper's table (`data/`).
+        suite.benchmarks = opts
+            .paper_table
+            .parent()
+            .map(Path::to_path_buf)
+            .filter(|d| {
+                ["andrews_reference.csv", "four_bar_reference.csv"]
+                    .iter()
+                    .all(|f| d.join(f).is_file())
+            });
+        Ok(suite)
     }
 }
 
@@ -237,8 +254,10 @@ struct Raw {
     fitted_cells: Vec<Vec<CellOutcome>>,
     /// The feasible cells of each scenario.
     ok: Vec<Vec<CellResult>>,
-    /// Each scenario's simulation.
-    simulated: Vec<Result<SimulationReport, Error>>,
+    /// Each scenario's simulation, at certified settings.
+    simulated: Vec<Result<Certified, Error>>,
+    /// The engine's public benchmarks (empty without their references).
+    benchmarks: Vec<Result<BenchmarkRun, Error>>,
     /// Each scenario's collision sweep.
     collided: Vec<Result<CollisionReport, Error>>,
 }
@@ -257,7 +276,7 @@ fn engines_and_sweep(suite: &Suite, progress: &dyn Progress) -> Raw {
         "sweep, simulation, collisions",
         (jobs.len() + 2 * scenarios.len()) as u64,
     );
-    let (swept, (simulated, collided)) = rayon::join(
+    let (swept, (simulated, (collided, benchmarks))) = rayon::join(
         || {
             let swept: Vec<(usize, CellOutcome)> = jobs
                 .into_par_iter()
@@ -271,8 +290,19 @@ fn engines_and_sweep(suite: &Suite, progress: &dyn Progress) -> Raw {
         },
         || {
             rayon::join(
-                || per_scenario(scenarios, progress, simulation::validate_scenario),
-                || per_scenario(scenarios, progress, collision::validate_scenario),
+                || per_scenario(scenarios, progress, agreement::study::certify),
+                || {
+                    rayon::join(
+                        || per_scenario(scenarios, progress, collision::validate_scenario),
+                        || {
+                            suite
+                                .benchmarks
+                                .as_deref()
+                                .map(agreement::benchmarks::certify_engine)
+                                .unwrap_or_default()
+                        },
+                    )
+                },
             )
         },
     );
@@ -286,6 +316,7 @@ fn engines_and_sweep(suite: &Suite, progress: &dyn Progress) -> Raw {
         ok,
         simulated,
         collided,
+        benchmarks,
     }
 }
 
@@ -359,7 +390,11 @@ fn score(scenarios: &[Scenario], raw: &Raw, progress: &dyn Progress) -> Scored {
             .iter()
             .map(|r| {
                 r.as_ref()
-                    .map(agreement::simulation::checks)
+                    .map(|c| {
+                        let mut v = agreement::simulation::checks(&c.report);
+                        v.extend(agreement::study::checks(c));
+                        v
+                    })
                     .unwrap_or_default()
             })
             .collect(),
@@ -569,6 +604,11 @@ fn assemble(
     }
     if let Some(s) = engines::orientation_claim_section(orientation) {
         report.sections.push(s);
+    }
+    if !raw.benchmarks.is_empty() {
+        report
+            .sections
+            .push(pkm_report::benchmarks::benchmarks_section(&raw.benchmarks));
     }
     report.sections.push(sections::paper_section(
         &paper.comparison,

@@ -809,3 +809,25 @@ fn four_bar_first_turn_within_tolerance() {
     let c = error_check("n-four-bar", name, wrong, FOUR_BAR_TOL, "m", detail);
     assert!(!c.passed(), "1 % wrong gravity passes: {wrong:e} m");
 }
+
+#[test]
+fn engine_certification_as_validate_runs_it_passes() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
+    let runs = pkm_harness::agreement::benchmarks::certify_engine(&data);
+    assert_eq!(runs.len(), 2);
+    for r in runs {
+        let r = r.expect("benchmark runs");
+        assert!(!r.checks.is_empty(), "{}: no check", r.name);
+        for c in &r.checks {
+            assert!(
+                c.passed(),
+                "{}: {} = {:e} > {:e} ({})",
+                r.name,
+                c.name,
+                c.value,
+                c.tolerance,
+                c.detail
+            );
+        }
+    }
+}

@@ -6,6 +6,7 @@
 
 use nalgebra::{Vector2, Vector3};
 use pkm_harness::agreement::simulation::{checks, series_csv};
+use pkm_harness::agreement::study::certify;
 use pkm_harness::energy::Accounting;
 use pkm_harness::error::Error;
 use pkm_harness::mechanism::{Branch, Leg, Link, Mechanism};
@@ -184,12 +185,14 @@ fn vertical_3rrr_under_gravity_matches_eq_13() {
 }
 
 #[test]
-fn bundled_scenarios_agree_within_default_tolerances() {
+fn bundled_scenarios_agree_within_default_tolerances_at_certified_settings() {
     for name in ["3rrr", "4rrr", "prrr_2rrr"] {
         let mut sc = scenario(name);
         // A short part of the raster: one line, one step, the start of the next line.
         sc.simulation.duration = 1.2;
-        let report = simulation::validate_scenario(&sc).expect("simulation runs");
+        // At the settings the convergence study certifies (the 4RRR's split runs need a finer
+        // step and more sweeps than the starting ones).
+        let report = certify(&sc).expect("simulation runs").report;
         let cs = checks(&report);
         assert!(cs.len() >= 10, "{name}: only {} checks", cs.len());
         let failed: Vec<String> = cs

@@ -3,10 +3,10 @@
 
 use crate::common::{self, Outcome};
 use anyhow::Result;
+use pkm_harness::agreement;
 use pkm_harness::error::Error;
 use pkm_harness::scenario::output::OutputDir;
 use pkm_harness::scenario::Limits;
-use pkm_harness::{agreement, simulation};
 use std::path::PathBuf;
 
 /// Arguments of `simulate`.
@@ -32,7 +32,7 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
     for s in &sc {
         common::progress(format_args!("{}: simulating…", s.name));
         let t0 = std::time::Instant::now();
-        let r = match simulation::validate_scenario(s) {
+        let r = match agreement::study::certify(s).map(|c| c.report) {
             Ok(r) => r,
             Err(e @ Error::Diverged { .. }) => {
                 say!("  [FAIL] {} simulation: {e}", s.name);

@@ -10,6 +10,7 @@ pub mod paper;
 pub mod reference;
 pub mod sensors;
 pub mod simulation;
+pub mod study;
 
 /// Progress of a long run (validation stages, the calibration's search), reported by stage:
 /// the command line shows bars, the library stays silent. Implementations must be cheap and

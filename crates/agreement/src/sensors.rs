@@ -14,18 +14,7 @@ const SHOWN: usize = 3;
 /// how many differ within the band, the intersecting (sample, pair) counts of each side and
 /// per pair, the closest approach to contact, and the first disagreements.
 pub fn check(scenario: &str, run: &str, a: &SensorAgreement) -> Check {
-    let per_pair = if a.per_pair.is_empty() {
-        String::new()
-    } else {
-        format!(
-            " ({})",
-            a.per_pair
-                .iter()
-                .map(|c| format!("{} {}/{}", c.pair.name(), c.engine, c.analytic))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-    };
+    let per_pair = per_pair_text(a);
     let closest = a
         .closest
         .map(|(d, k, p)| {
@@ -35,42 +24,7 @@ pub fn check(scenario: &str, run: &str, a: &SensorAgreement) -> Check {
             )
         })
         .unwrap_or_default();
-    let listed = a
-        .listed
-        .iter()
-        .take(SHOWN)
-        .map(|d| {
-            format!(
-                "t = {:.3} s (x = {:.4} m, y = {:.4} m, φ = {:.2}°) {}: sensors {}, analytic {} ({:.3e} m{})",
-                d.time,
-                d.pose.x,
-                d.pose.y,
-                d.pose.z.to_degrees(),
-                d.pair.name(),
-                if d.engine { "intersecting" } else { "apart" },
-                if d.same_layer && d.analytic <= 0.0 {
-                    "colliding"
-                } else {
-                    "apart"
-                },
-                d.analytic,
-                if d.same_layer { "" } else { ", different layers" }
-            )
-        })
-        .collect::<Vec<_>>();
-    let listed = if listed.is_empty() {
-        String::new()
-    } else {
-        format!(
-            "; first: {}{}",
-            listed.join("; "),
-            if a.failures > listed.len() {
-                format!("; … {} more", a.failures - listed.len())
-            } else {
-                String::new()
-            }
-        )
-    };
+    let listed = listed_text(a);
     Check::at_most(
         scenario,
         format!("collision verdicts Rapier sensors vs analytic ({run}): disagreements outside band"),
@@ -97,6 +51,61 @@ pub fn check(scenario: &str, run: &str, a: &SensorAgreement) -> Check {
             a.engine_poses,
             a.analytic_poses,
         ),
+    )
+}
+
+/// The intersecting (sample, pair) counts per pair, ` (pair sensors/analytic, …)`; empty when
+/// no pair intersected.
+fn per_pair_text(a: &SensorAgreement) -> String {
+    if a.per_pair.is_empty() {
+        return String::new();
+    }
+    format!(
+        " ({})",
+        a.per_pair
+            .iter()
+            .map(|c| format!("{} {}/{}", c.pair.name(), c.engine, c.analytic))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
+/// The first disagreements (at most `SHOWN`), `; first: …`; empty without any.
+fn listed_text(a: &SensorAgreement) -> String {
+    let listed = a
+        .listed
+        .iter()
+        .take(SHOWN)
+        .map(|d| {
+            format!(
+                "t = {:.3} s (x = {:.4} m, y = {:.4} m, φ = {:.2}°) {}: sensors {}, analytic {} ({:.3e} m{})",
+                d.time,
+                d.pose.x,
+                d.pose.y,
+                d.pose.z.to_degrees(),
+                d.pair.name(),
+                if d.engine { "intersecting" } else { "apart" },
+                if d.same_layer && d.analytic <= 0.0 {
+                    "colliding"
+                } else {
+                    "apart"
+                },
+                d.analytic,
+                if d.same_layer { "" } else { ", different layers" }
+            )
+        })
+        .collect::<Vec<_>>();
+    if listed.is_empty() {
+        return String::new();
+    }
+    format!(
+        "; first: {}{}",
+        listed.join("; "),
+        if a.failures > listed.len() {
+            format!("; … {} more", a.failures - listed.len())
+        } else {
+            String::new()
+        }
     )
 }
 

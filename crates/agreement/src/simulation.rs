@@ -41,11 +41,18 @@ fn scoring_runs(r: &SimulationReport) -> Vec<&Run> {
 /// force error, the platform wrench (redundant actuation), every accounting's energy, the
 /// kinetic energy, the closure gap and pose errors, the open-loop drift and the sensors.
 pub fn checks(r: &SimulationReport) -> Vec<Check> {
+    let mut out = scored_checks(r);
+    out.extend(super::sensors::checks(r));
+    out
+}
+
+/// The checks whose values depend on the solver settings (every check of [`checks`] but the
+/// sensors'): the quantities the settings study (`super::study`) refines for.
+pub fn scored_checks(r: &SimulationReport) -> Vec<Check> {
     let mut out = torque_checks(r);
     out.extend(wrench_and_guide_checks(r));
     out.extend(energy_checks(r));
     out.extend(geometry_checks(r));
-    out.extend(super::sensors::checks(r));
     out
 }
 

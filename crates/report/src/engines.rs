@@ -11,6 +11,7 @@ use super::plots::{self, Line};
 use super::sections::slug;
 use super::Section;
 use pkm_agreement::paper::PaperComparison;
+use pkm_agreement::study::{Budget, Certified};
 use pkm_agreement::Check;
 use pkm_engines::collision::{self, CollisionReport, PhiInterval};
 use pkm_engines::simulation::{Run, RunKind, SimulationReport};
@@ -191,17 +192,21 @@ fn failed_section(title: &str, sc: &Scenario, check: &str, e: &Error) -> Section
 /// [`pkm_agreement::simulation::checks`]).
 pub fn simulation_section(
     sc: &Scenario,
-    r: &Result<SimulationReport, Error>,
+    r: &Result<Certified, Error>,
     checks: Vec<Check>,
 ) -> Result<Section, Error> {
     const TITLE: &str = "Closed-chain Rapier simulation";
-    let r = match r {
-        Ok(r) => r,
+    let c = match r {
+        Ok(c) => c,
         Err(e) => return Ok(failed_section(TITLE, sc, SIMULATION_RUN_CHECK, e)),
     };
+    let r = &c.report;
     let mut s = Section::new(TITLE);
     s.scenario = Some(sc.name.clone());
     s.text(simulation_setup_text(r));
+    s.text(study_text(c));
+    s.text(budget_text(c));
+    s.text(budget_table(&c.budget));
     if r.redundant() {
         s.text(redundancy_text(r));
     }
@@ -229,6 +234,90 @@ pub fn simulation_section(
         solver_settings_text(r),
     );
     Ok(s)
+}
+
+/// How the settings were chosen: the convergence study's path, or the scenario's fixed values.
+fn study_text(c: &Certified) -> String {
+    let split = c.report.redundant();
+    let chosen = c.settings().describe(split);
+    if !c.auto {
+        return format!("**Settings** fixed by the scenario (`settings = \"fixed\"`): {chosen}.");
+    }
+    let path: Vec<String> = c
+        .levels
+        .iter()
+        .map(|l| {
+            if l.failing == 0 {
+                format!(
+                    "{}: every scored quantity within tolerance",
+                    l.settings.describe(split)
+                )
+            } else {
+                format!(
+                    "{}: {} above tolerance, worst `{}` at {}× its tolerance",
+                    l.settings.describe(split),
+                    l.failing,
+                    cell(&l.worst.0),
+                    sig(l.worst.1, 3)
+                )
+            }
+        })
+        .collect();
+    format!(
+        "**Settings** chosen by the convergence study (`settings = \"auto\"`; {} set{} of \
+         runs, each with its budget pair): {}. Chosen: {chosen}.",
+        c.levels.len(),
+        if c.levels.len() == 1 { "" } else { "s" },
+        path.join(" → ")
+    )
+}
+
+/// What the error-budget table shows.
+fn budget_text(c: &Certified) -> String {
+    format!(
+        "**Error budget** of every scored quantity at the chosen settings. Discretisation: the \
+         Richardson estimate from the step pair (dt = {} s and {} s), `(e(r·dt) − e(dt)) / (r^q \
+         − 1)` with the expected order q (2; 1 at segment boundaries), beside the observed \
+         order `ln(e(r·dt)/e(dt)) / ln r`. Solver: the rest, `e − D`, and the same rest with half \
+         the sweeps (the sweep pair: {} and {} PGS sweeps), whose fall shows the solver \
+         converging. A part shown as 0 did not grow at the coarser setting.",
+        sig(c.settings().dt, 4),
+        sig(c.coarse.dt, 4),
+        c.settings().pgs,
+        c.fewer.pgs
+    )
+}
+
+/// One row per scored quantity: value, tolerance, the two parts and the observed order.
+fn budget_table(budget: &[Budget]) -> String {
+    let rows: Vec<Vec<String>> = budget
+        .iter()
+        .map(|b| {
+            vec![
+                cell(&b.name),
+                sig(b.value, 3),
+                sig(b.tolerance, 3),
+                sig(b.discretisation, 3),
+                sig(b.order, 3),
+                sig(b.solver, 3),
+                sig(b.solver_fewer, 3),
+                b.unit.clone(),
+            ]
+        })
+        .collect();
+    table(
+        &[
+            "quantity",
+            "value",
+            "tolerance",
+            "discretisation",
+            "observed order in dt",
+            "solver",
+            "solver at k/2 sweeps",
+            "unit",
+        ],
+        &rows,
+    )
 }
 
 /// How the Rapier model is built, driven and measured.

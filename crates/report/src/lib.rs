@@ -20,6 +20,7 @@ use pkm_agreement::Check;
 use pkm_model::error::Error;
 use std::path::{Path, PathBuf};
 
+pub mod benchmarks;
 pub mod calibration;
 pub mod engines;
 pub mod markdown;

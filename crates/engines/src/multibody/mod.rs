@@ -246,10 +246,20 @@ fn invalid(system: &System, field: String, reason: impl Into<String>) -> Error {
 /// Checks a system for values Rapier cannot take (non-positive or non-finite mass or inertia,
 /// joints naming missing bodies or only the ground, negative stiffness).
 pub fn check(system: &System) -> Result<(), Error> {
-    let n = system.bodies.len();
-    if n == 0 {
+    if system.bodies.is_empty() {
         return Err(invalid(system, "bodies".into(), "no bodies"));
     }
+    check_bodies(system)?;
+    check_connections(system)?;
+    check_torques(system)?;
+    if !system.gravity.iter().all(|x| x.is_finite()) {
+        return Err(invalid(system, "gravity".into(), "not finite"));
+    }
+    Ok(())
+}
+
+/// Every body's mass, inertia, pose, velocity and centre of mass.
+fn check_bodies(system: &System) -> Result<(), Error> {
     for (i, b) in system.bodies.iter().enumerate() {
         if !(b.mass > 0.0 && b.mass.is_finite()) {
             return Err(invalid(
@@ -278,6 +288,13 @@ pub fn check(system: &System) -> Result<(), Error> {
             ));
         }
     }
+    Ok(())
+}
+
+/// Every joint's and spring's points (on existing bodies, finite, on two different bodies) and
+/// every spring's stiffness and rest length.
+fn check_connections(system: &System) -> Result<(), Error> {
+    let n = system.bodies.len();
     let point_ok =
         |p: &Point| p.body.is_none_or(|b| b < n) && p.local.iter().all(|x| x.is_finite());
     for (j, r) in system.joints.iter().enumerate() {
@@ -312,6 +329,12 @@ pub fn check(system: &System) -> Result<(), Error> {
             ));
         }
     }
+    Ok(())
+}
+
+/// Every applied torque's bodies and value.
+fn check_torques(system: &System) -> Result<(), Error> {
+    let n = system.bodies.len();
     for (t, tq) in system.torques.iter().enumerate() {
         if tq.body >= n || tq.reaction.is_some_and(|r| r >= n || r == tq.body) {
             return Err(invalid(
@@ -327,9 +350,6 @@ pub fn check(system: &System) -> Result<(), Error> {
                 "not finite",
             ));
         }
-    }
-    if !system.gravity.iter().all(|x| x.is_finite()) {
-        return Err(invalid(system, "gravity".into(), "not finite"));
     }
     Ok(())
 }

@@ -282,17 +282,45 @@ fn add_leg(
     act: Actuation,
 ) {
     let n = i + 1;
+    let base = add_base(rig, model, setup, ground, i);
+    let (prox, dist) = leg_bodies(rig, model, setup, i);
+    let (base_joint, elbow, top) = leg_joints(rig, model, setup, i, &base, (prox, dist), act);
+    for (handle, name) in [
+        (base_joint, format!("A_{n} (leg {n} base revolute)")),
+        (elbow, format!("M_{n} (leg {n} elbow)")),
+        (top, format!("B_{n} (leg {n} platform revolute)")),
+    ] {
+        rig.gaps.push(GapJoint {
+            handle,
+            name,
+            axis: None,
+        });
+    }
+    rig.legs.push(LegRig {
+        slider: base.slider,
+        guide_joint: base.guide_joint,
+        guide_dir: base.guide_dir,
+        proximal: prox,
+        distal: dist,
+        base_joint,
+    });
+}
+
+/// Leg `i`'s proximal and distal bodies at the initial pose and velocities of `setup`.
+fn leg_bodies(
+    rig: &mut Rig,
+    model: &Mechanism,
+    setup: &RigSetup,
+    i: usize,
+) -> (RigidBodyHandle, RigidBodyHandle) {
     let leg = &model.legs[i];
     let st = &setup.data.legs[i];
     let (p, d) = (&leg.proximal, &leg.distal);
-    let base = add_base(rig, model, setup, ground, i);
-    let theta = st.theta();
-    let beta = st.beta();
     let world = &mut rig.world;
     let prox = dynamic_body(
         world,
         v(st.base),
-        theta,
+        st.theta(),
         Vector::new(p.com, 0.0),
         p.mass,
         p.inertia,
@@ -301,22 +329,19 @@ fn add_leg(
     let dist = dynamic_body(
         world,
         v(st.elbow),
-        beta,
+        st.beta(),
         Vector::new(d.com, 0.0),
         d.mass,
         d.inertia,
         1.0,
     );
-    {
-        let b = &mut world.bodies[prox];
-        b.set_linvel(v(perp(st.e_theta) * (p.com * st.theta_dot)), false);
-        b.set_angvel(st.theta_dot, false);
-        let b = &mut world.bodies[dist];
-        let vg =
-            perp(st.e_theta) * (p.length * st.theta_dot) + perp(st.e_beta) * (d.com * st.beta_dot);
-        b.set_linvel(v(vg), false);
-        b.set_angvel(st.beta_dot, false);
-    }
+    let b = &mut world.bodies[prox];
+    b.set_linvel(v(perp(st.e_theta) * (p.com * st.theta_dot)), false);
+    b.set_angvel(st.theta_dot, false);
+    let b = &mut world.bodies[dist];
+    let vg = perp(st.e_theta) * (p.length * st.theta_dot) + perp(st.e_beta) * (d.com * st.beta_dot);
+    b.set_linvel(v(vg), false);
+    b.set_angvel(st.beta_dot, false);
     for (handle, l) in [(prox, p), (dist, d)] {
         rig.bodies.push(Body {
             handle,
@@ -324,6 +349,24 @@ fn add_leg(
             inertia: l.inertia,
         });
     }
+    (prox, dist)
+}
+
+/// Leg `i`'s base revolute (a position motor for [`Actuation::Position`]), elbow and platform
+/// revolute.
+fn leg_joints(
+    rig: &mut Rig,
+    model: &Mechanism,
+    setup: &RigSetup,
+    i: usize,
+    base: &Base,
+    (prox, dist): (RigidBodyHandle, RigidBodyHandle),
+    act: Actuation,
+) -> (ImpulseJointHandle, ImpulseJointHandle, ImpulseJointHandle) {
+    let leg = &model.legs[i];
+    let (p, d) = (&leg.proximal, &leg.distal);
+    let theta = setup.data.legs[i].theta();
+    let world = &mut rig.world;
     let base_builder = RevoluteJointBuilder::new()
         .local_anchor1(base.anchor)
         .local_anchor2(Vector::ZERO);
@@ -347,25 +390,7 @@ fn add_leg(
         .local_anchor2(v(leg.attach))
         .build();
     let top = world.impulse_joints.insert(dist, rig.platform, top, true);
-    for (handle, name) in [
-        (base_joint, format!("A_{n} (leg {n} base revolute)")),
-        (elbow, format!("M_{n} (leg {n} elbow)")),
-        (top, format!("B_{n} (leg {n} platform revolute)")),
-    ] {
-        rig.gaps.push(GapJoint {
-            handle,
-            name,
-            axis: None,
-        });
-    }
-    rig.legs.push(LegRig {
-        slider: base.slider,
-        guide_joint: base.guide_joint,
-        guide_dir: base.guide_dir,
-        proximal: prox,
-        distal: dist,
-        base_joint,
-    });
+    (base_joint, elbow, top)
 }
 
 impl Rig {

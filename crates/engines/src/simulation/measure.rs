@@ -216,28 +216,45 @@ pub(crate) fn summarise(
     length_scale: f64,
     joints: &[String],
 ) -> RunSummary {
-    let torque = position_driven
+    let (max_closure_gap, max_pose_error) = extremes(steps, joints);
+    RunSummary {
+        torque: channel_stats(steps, scored, position_driven, |s, i| {
+            (s.tau_analytic[i], s.tau_measured[i])
+        }),
+        guide: channel_stats(steps, scored, guided, |s, i| {
+            (s.guide_analytic[i], s.guide_measured[i])
+        }),
+        wrench: wrench_stats(steps, scored, length_scale),
+        energy: energies(steps, dt),
+        // Scored like the torques: at a quintic segment boundary the jerk jump moves the bodies
+        // off the analytic velocities by O(dt) for a step (reported separately as the boundary
+        // error).
+        kinetic_energy: error_stats(steps, scored, None, |s| {
+            (s.kinetic_energy_analytic, s.kinetic_energy)
+        }),
+        max_closure_gap,
+        max_pose_error,
+        final_pose_error: steps.last().map_or(0.0, |s| s.pose_error),
+    }
+}
+
+/// Per leg the error statistics of the channel `f(step, leg)` where `present[leg]`.
+fn channel_stats(
+    steps: &[Step],
+    scored: Scored,
+    present: &[bool],
+    f: impl Fn(&Step, usize) -> (f64, f64),
+) -> Vec<Option<ErrorStats>> {
+    present
         .iter()
         .enumerate()
-        .map(|(i, &p)| {
-            p.then(|| {
-                error_stats(steps, scored, None, |s| {
-                    (s.tau_analytic[i], s.tau_measured[i])
-                })
-            })
-        })
-        .collect();
-    let guide = guided
-        .iter()
-        .enumerate()
-        .map(|(i, &g)| {
-            g.then(|| {
-                error_stats(steps, scored, None, |s| {
-                    (s.guide_analytic[i], s.guide_measured[i])
-                })
-            })
-        })
-        .collect();
+        .map(|(i, &p)| p.then(|| error_stats(steps, scored, None, |s| f(s, i))))
+        .collect()
+}
+
+/// The platform wrench's error per component: forces normalised by the peak analytic force
+/// magnitude, the moment by the larger of its peak and that force times `length_scale`.
+fn wrench_stats(steps: &[Step], scored: Scored, length_scale: f64) -> [ErrorStats; 3] {
     let f_peak = steps
         .iter()
         .filter(|s| in_scored(s, scored))
@@ -249,16 +266,21 @@ pub(crate) fn summarise(
         .map(|s| s.wrench_analytic[2].abs())
         .fold(0.0, f64::max)
         .max(f_peak * length_scale);
-    let wrench = [0usize, 1, 2].map(|c| {
+    [0usize, 1, 2].map(|c| {
         let pk = if c < 2 { f_peak } else { m_peak };
         error_stats(steps, scored, Some(pk), |s| {
             (s.wrench_analytic[c], s.wrench_measured[c])
         })
-    });
+    })
+}
+
+/// Analytic against measured energy under every accounting (see [`EnergyComparison`] for the
+/// normaliser).
+fn energies(steps: &[Step], dt: f64) -> [EnergyComparison; 4] {
     let ea = trapezoid(steps, dt, |s| s.power_analytic);
     let em = trapezoid(steps, dt, |s| s.power);
     let abs = ea[Accounting::Absolute.index()].abs();
-    let energy = Accounting::ALL.map(|a| {
+    Accounting::ALL.map(|a| {
         let k = a.index();
         let own = ea[k].abs();
         let normaliser = if own >= 0.01 * abs { own } else { abs };
@@ -270,12 +292,11 @@ pub(crate) fn summarise(
             rel_error: (em[k] - ea[k]).abs() / normaliser,
             normaliser,
         }
-    });
-    // Scored like the torques: at a quintic segment boundary the jerk jump moves the bodies off
-    // the analytic velocities by O(dt) for a step (reported separately as the boundary error).
-    let kinetic_energy = error_stats(steps, scored, None, |s| {
-        (s.kinetic_energy_analytic, s.kinetic_energy)
-    });
+    })
+}
+
+/// The largest joint gap (with its joint) and the largest pose error along the run.
+fn extremes(steps: &[Step], joints: &[String]) -> (Extreme, Extreme) {
     let mut gap = Extreme {
         value: 0.0,
         time: 0.0,
@@ -297,14 +318,5 @@ pub(crate) fn summarise(
             pose.time = s.time;
         }
     }
-    RunSummary {
-        torque,
-        guide,
-        wrench,
-        energy,
-        kinetic_energy,
-        max_closure_gap: gap,
-        max_pose_error: pose,
-        final_pose_error: steps.last().map_or(0.0, |s| s.pose_error),
-    }
+    (gap, pose)
 }

@@ -115,37 +115,13 @@ pub fn compare(
         .iter()
         .map(|p| p.a.layer(spec) == p.b.layer(spec))
         .collect();
-    let mut out = SensorAgreement {
-        band: spec.agreement_band,
-        poses: steps.len(),
-        pairs: pairs.len(),
-        same_layer_pairs: same.iter().filter(|&&s| s).count(),
-        samples: 0,
-        agree: 0,
-        in_band: 0,
-        failures: 0,
-        listed: Vec::new(),
-        engine_intersections: 0,
-        analytic_intersections: 0,
-        engine_poses: 0,
-        analytic_poses: 0,
-        per_pair: Vec::new(),
-        closest: None,
-    };
+    let mut out = empty_agreement(spec, steps.len(), pairs.len(), &same);
     let mut counts = vec![(0usize, 0usize); pairs.len()];
     let mut data = Data::new(model);
     let mut bodies = Vec::new();
     let mut j = 0;
     for s in steps {
-        // Skip contacts of samples not in `steps` (none from a run's own contacts).
-        while j < contacts.len() && contacts[j].0 < s.index {
-            j += 1;
-        }
-        let first = j;
-        while j < contacts.len() && contacts[j].0 == s.index {
-            j += 1;
-        }
-        let here = &contacts[first..j];
+        let here = contacts_at(contacts, &mut j, s.index);
         let pose = Vector3::new(s.pose[0], s.pose[1], s.pose[2]);
         kinematics::position(model, &mut data, &pose).map_err(|e| {
             e.at(At {
@@ -154,51 +130,15 @@ pub fn compare(
             })
         })?;
         shapes::fill_body_shapes(model, spec, &data, &mut bodies);
-        // A reported pair that is not a counted pair (it shares a joint): always a failure.
-        for &(_, p) in here {
-            if !pairs.contains(&p) {
-                out.failures += 1;
-                out.engine_intersections += 1;
-                let d = bodies[p.a.index(n)].distance(&bodies[p.b.index(n)]);
-                push_listed(&mut out.listed, s, pose, p, d, false, true);
-            }
-        }
-        let (mut any_e, mut any_a) = (!here.is_empty(), false);
-        for (k, (p, &sl)) in pairs.iter().zip(&same).enumerate() {
-            let ve = here.iter().any(|c| c.1 == *p);
-            let d = if sl || ve {
-                bodies[p.a.index(n)].distance(&bodies[p.b.index(n)])
-            } else {
-                f64::INFINITY
-            };
-            if d.is_nan() {
-                return Err(Error::Invalid(format!(
-                    "sensors: non-finite analytic distance between {} and {} at t = {} s",
-                    p.a, p.b, s.time
-                )));
-            }
-            if sl && out.closest.is_none_or(|c| d.abs() < c.0) {
-                out.closest = Some((d.abs(), s.index, *p));
-            }
-            let va = sl && d <= 0.0;
-            out.samples += 1;
-            counts[k].0 += usize::from(ve);
-            counts[k].1 += usize::from(va);
-            out.engine_intersections += usize::from(ve);
-            out.analytic_intersections += usize::from(va);
-            any_a |= va;
-            any_e |= ve;
-            if ve == va {
-                out.agree += 1;
-            } else if sl && d.abs() <= spec.agreement_band {
-                out.in_band += 1;
-            } else {
-                out.failures += 1;
-                push_listed(&mut out.listed, s, pose, *p, d, sl, ve);
-            }
-        }
-        out.engine_poses += usize::from(any_e);
-        out.analytic_poses += usize::from(any_a);
+        let sample = Sample {
+            step: s,
+            pose,
+            here,
+            bodies: &bodies,
+            n,
+        };
+        uncounted_pairs(&mut out, &sample, &pairs);
+        compare_sample(&mut out, &mut counts, &sample, &pairs, &same, spec)?;
     }
     out.per_pair = pairs
         .iter()
@@ -211,6 +151,126 @@ pub fn compare(
         })
         .collect();
     Ok(out)
+}
+
+/// The agreement before any sample is compared.
+fn empty_agreement(
+    spec: &CollisionSpec,
+    poses: usize,
+    pairs: usize,
+    same: &[bool],
+) -> SensorAgreement {
+    SensorAgreement {
+        band: spec.agreement_band,
+        poses,
+        pairs,
+        same_layer_pairs: same.iter().filter(|&&s| s).count(),
+        samples: 0,
+        agree: 0,
+        in_band: 0,
+        failures: 0,
+        listed: Vec::new(),
+        engine_intersections: 0,
+        analytic_intersections: 0,
+        engine_poses: 0,
+        analytic_poses: 0,
+        per_pair: Vec::new(),
+        closest: None,
+    }
+}
+
+/// The contacts of sample `index`, advancing the cursor `j` past them (contacts are in sample
+/// order; those of samples not compared are skipped).
+fn contacts_at<'a>(
+    contacts: &'a [(usize, Pair)],
+    j: &mut usize,
+    index: usize,
+) -> &'a [(usize, Pair)] {
+    while *j < contacts.len() && contacts[*j].0 < index {
+        *j += 1;
+    }
+    let first = *j;
+    while *j < contacts.len() && contacts[*j].0 == index {
+        *j += 1;
+    }
+    &contacts[first..*j]
+}
+
+/// One sample being compared: its record, pose, Rapier's pairs and the analytic shapes.
+struct Sample<'a> {
+    step: &'a Step,
+    pose: Vector3<f64>,
+    here: &'a [(usize, Pair)],
+    bodies: &'a [crate::collision::geometry::Rounded],
+    n: usize,
+}
+
+impl Sample<'_> {
+    /// The analytic signed distance of pair `p` (m).
+    fn distance(&self, p: &Pair) -> f64 {
+        self.bodies[p.a.index(self.n)].distance(&self.bodies[p.b.index(self.n)])
+    }
+}
+
+/// A pair Rapier reports that is not a counted pair (it shares a joint): always a failure.
+fn uncounted_pairs(out: &mut SensorAgreement, x: &Sample, pairs: &[Pair]) {
+    for &(_, p) in x.here {
+        if !pairs.contains(&p) {
+            out.failures += 1;
+            out.engine_intersections += 1;
+            let d = x.distance(&p);
+            push_listed(&mut out.listed, x.step, x.pose, p, d, false, true);
+        }
+    }
+}
+
+/// Every counted pair's verdicts at one sample into `out` and `counts`.
+fn compare_sample(
+    out: &mut SensorAgreement,
+    counts: &mut [(usize, usize)],
+    x: &Sample,
+    pairs: &[Pair],
+    same: &[bool],
+    spec: &CollisionSpec,
+) -> Result<(), Error> {
+    let s = x.step;
+    let (mut any_e, mut any_a) = (!x.here.is_empty(), false);
+    for (k, (p, &sl)) in pairs.iter().zip(same).enumerate() {
+        let ve = x.here.iter().any(|c| c.1 == *p);
+        let d = if sl || ve {
+            x.distance(p)
+        } else {
+            f64::INFINITY
+        };
+        if d.is_nan() {
+            return Err(Error::Invalid(format!(
+                "sensors: non-finite analytic distance between {} and {} at t = {} s",
+                p.a, p.b, s.time
+            )));
+        }
+        if sl && out.closest.is_none_or(|c| d.abs() < c.0) {
+            out.closest = Some((d.abs(), s.index, *p));
+        }
+        let va = sl && d <= 0.0;
+        out.samples += 1;
+        counts[k].0 += usize::from(ve);
+        counts[k].1 += usize::from(va);
+        out.engine_intersections += usize::from(ve);
+        out.analytic_intersections += usize::from(va);
+        any_a |= va;
+        any_e |= ve;
+        if ve == va {
+            out.agree += 1;
+        } else if sl && d.abs() <= spec.agreement_band {
+            out.in_band += 1;
+        } else {
+            out.failures += 1;
+            push_listed(&mut out.listed, s, x.pose, *p, d, sl, ve);
+        }
+    }
+    out.engine_poses += usize::from(any_e);
+    out.analytic_poses += usize::from(any_a);
+    Ok(())
 }
 
 fn push_listed(

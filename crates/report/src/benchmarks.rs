@@ -1,0 +1,70 @@
+//! The engine-certification section: Rapier, as the harness configures it, on public multibody
+//! benchmarks (computed by [`pkm_agreement::benchmarks::certify_engine`]): each benchmark's
+//! reference and its limits, the settings that reached the errors, and the checks.
+
+use super::markdown::{cell, sig, table};
+use super::Section;
+use pkm_agreement::benchmarks::BenchmarkRun;
+use pkm_agreement::Check;
+use pkm_model::error::Error;
+
+/// Name of the check that fails when a benchmark could not run.
+pub const BENCHMARK_RUN_CHECK: &str = "benchmark runs";
+
+/// The section: per benchmark its source, limits and settings, a table of its errors against
+/// their tolerances, and its checks; a benchmark that could not run is a failing check naming
+/// the error.
+pub fn benchmarks_section(runs: &[Result<BenchmarkRun, Error>]) -> Section {
+    let mut s = Section::new("Engine certification on public benchmarks");
+    s.text(
+        "The multibody engine the simulations run on (rapier2d-f64, impulse joints, one \
+         substep, the harness's PGS sweeps, no stabilisation pass) on public benchmarks, built \
+         through the harness's generic planar multibody description (`multibody`): the error \
+         against each reference is an agreement check with the tolerance stated beside it.",
+    );
+    for (k, r) in runs.iter().enumerate() {
+        match r {
+            Ok(b) => benchmark_text(&mut s, b),
+            Err(e) => {
+                s.text(format!(
+                    "**Benchmark {} could not run:** {}",
+                    k + 1,
+                    cell(&e.to_string())
+                ));
+                s.checks.push(Check::claim(
+                    "benchmarks",
+                    BENCHMARK_RUN_CHECK,
+                    false,
+                    e.to_string(),
+                ));
+            }
+        }
+    }
+    s
+}
+
+/// One benchmark's paragraph, error table and checks into `s`.
+fn benchmark_text(s: &mut Section, b: &BenchmarkRun) {
+    s.text(format!(
+        "**`{}`.** Reference: {}. Limits: {}. Settings: {}.",
+        b.name, b.source, b.limits, b.settings
+    ));
+    let rows: Vec<Vec<String>> = b
+        .checks
+        .iter()
+        .map(|c| {
+            vec![
+                cell(&c.name),
+                sig(c.value, 3),
+                sig(c.tolerance, 3),
+                c.unit.clone(),
+                if c.passed() { "pass" } else { "FAIL" }.to_string(),
+            ]
+        })
+        .collect();
+    s.text(table(
+        &["quantity", "error", "tolerance", "unit", "verdict"],
+        &rows,
+    ));
+    s.checks.extend(b.checks.iter().cloned());
+}
