@@ -560,12 +560,12 @@ fn four_bar_explore() {
     }
 }
 
-/// The Andrews check's settings: the harness's PGS sweeps, one substep, dt = 5 µs.
-const ANDREWS_DT: f64 = 5e-6;
-/// Tolerance on every angle at `ANDREWS_DT` (rad), chosen from `andrews_convergence_table`: the
-/// largest angle error at this step (Θ, then β), which falls as dt² and is converged in the PGS
-/// sweeps, with a third of margin; relative to β's travel of 2.5 turns it is ~1e-5.
-const ANDREWS_TOL: f64 = 2e-4;
+/// The Andrews check's step: the harness's PGS sweeps, one substep, dt = 5 µs (the one
+/// definition `validate` uses, `agreement::benchmarks::ANDREWS`).
+const ANDREWS_DT: f64 = pkm_harness::agreement::benchmarks::ANDREWS.1;
+/// Tolerance on every angle at `ANDREWS_DT` (rad), chosen from `andrews_convergence_table` (see
+/// `agreement::benchmarks::ANDREWS`).
+const ANDREWS_TOL: f64 = pkm_harness::agreement::benchmarks::ANDREWS.2;
 
 fn andrews_checks_at(
     p: &AndrewsParameters,
@@ -790,7 +790,7 @@ fn four_bar_error(settings: &Settings, horizon: f64, g_engine: f64) -> (f64, f64
 /// Tolerance on B0 over the first turn (m), chosen from `four_bar_explore`: the error at dt = 1 ms
 /// and the harness's PGS sweeps (part time step, part unconverged PGS on the 81-body chain)
 /// with a margin, two orders below what a 1 % error in gravity produces.
-const FOUR_BAR_TOL: f64 = 2e-4;
+const FOUR_BAR_TOL: f64 = pkm_harness::agreement::benchmarks::FOUR_BAR.tolerance;
 
 /// Horizon of the N-four-bar test (s): one full turn, through both horizontal (singular)
 /// positions.

@@ -54,7 +54,7 @@ fn benchmark_text(s: &mut Section, b: &BenchmarkRun) {
         .iter()
         .map(|c| {
             vec![
-                cell(&c.name),
+                c.name.clone(),
                 sig(c.value, 3),
                 sig(c.tolerance, 3),
                 c.unit.clone(),

@@ -294,7 +294,7 @@ fn budget_table(budget: &[Budget]) -> String {
         .iter()
         .map(|b| {
             vec![
-                cell(&b.name),
+                b.name.clone(),
                 sig(b.value, 3),
                 sig(b.tolerance, 3),
                 sig(b.discretisation, 3),
