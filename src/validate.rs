@@ -636,7 +636,13 @@ fn drive_studies(scenarios: &[Scenario], raw: &Raw, progress: &dyn Progress) -> 
     let out = scenarios
         .par_iter()
         .zip(&raw.ok)
-        .map(|(sc, ok)| {
+        .zip(&raw.simulated)
+        .map(|((sc, ok), sim)| {
+            // The split runs at the step and sweeps the scenario's simulation study chose.
+            let sc = &match sim {
+                Ok(c) => agreement::study::with_settings(sc, c.settings()),
+                Err(_) => sc.clone(),
+            };
             let study = match pkm_scenario::drives::parse(text, src, &sc.mechanism) {
                 Ok(set) => agreement::drives::study(sc, Some((&format!("`{src}`"), &set)), ok),
                 Err(e) => Some(Err(e)),

@@ -180,6 +180,12 @@ impl Certified {
     }
 }
 
+/// The scenario with its simulation at the settings `s` (e.g. [`Certified::settings`], for
+/// further runs of the machine at the step and sweeps its study chose).
+pub fn with_settings(scenario: &Scenario, s: Settings) -> Scenario {
+    at(scenario, s, true)
+}
+
 /// The scenario with its simulation at `s` (sensors only when `sensors`).
 fn at(scenario: &Scenario, s: Settings, sensors: bool) -> Scenario {
     let mut sc = scenario.clone();
