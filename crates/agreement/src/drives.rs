@@ -215,8 +215,46 @@ pub fn split_runs(driven: &Scenario, drives: &Drives) -> Vec<SplitRun> {
         .collect()
 }
 
+/// Most refinements of a split run's settings when its torques miss the scenario's tolerances.
+const MAX_REFINEMENTS: usize = 3;
+
+/// One split's run at the scenario's settings (the step and sweeps its simulation study chose
+/// for the minimum-norm split runs), refined while its measured torques miss the tolerances:
+/// each refinement halves the step (the torque error is O(dt²)) and doubles the split runs' PGS
+/// sweeps, at most [`MAX_REFINEMENTS`] times. The settings that scored it are in its `setting`.
+fn split_run(driven: &Scenario, drives: Drives, what: &str, fed: usize) -> SplitRun {
+    let mut sc = driven.clone();
+    let mut r = split_run_at(&sc, drives.clone(), what, fed);
+    for k in 1..=MAX_REFINEMENTS {
+        let dt = match &r.run {
+            Ok(run) if !meets_tolerances(&sc, run, &r.kinks) => run.dt,
+            _ => break,
+        };
+        sc.simulation.dt = Some(dt / 2.0);
+        sc.simulation.split_pgs_iterations *= 2;
+        r = split_run_at(&sc, drives.clone(), what, fed);
+        r.setting.push_str(&format!(
+            "; refined {k}× (missed the tolerances at dt {dt} s) to {} split PGS sweeps",
+            sc.simulation.split_pgs_iterations
+        ));
+    }
+    r
+}
+
+/// Whether every motor's torque errors in `run` are within the scenario's tolerances.
+fn meets_tolerances(sc: &Scenario, run: &Run, kinks: &[usize]) -> bool {
+    let spec = &sc.simulation;
+    motor_stats(run, kinks, (spec.scored, spec.boundary_halfwidth))
+        .iter()
+        .all(|(_, e)| {
+            e.rel_rms <= spec.torque_rel_rms
+                && e.rel_max <= spec.torque_rel_max
+                && e.boundary_rel_max <= spec.boundary_torque_rel_max
+        })
+}
+
 /// One split's run: the series, the binding limit (peak-limited), the simulation.
-fn split_run(driven: &Scenario, mut drives: Drives, what: &str, fed: usize) -> SplitRun {
+fn split_run_at(driven: &Scenario, mut drives: Drives, what: &str, fed: usize) -> SplitRun {
     let split = drives.split;
     let mut setting = format!("{what}; leg {} fed", fed + 1);
     let mut limit = None;
@@ -385,7 +423,7 @@ fn split_checks(s: &DriveStudy, r: &SplitRun) -> Vec<Check> {
         r.setting,
         motors.len(),
         run.steps.len(),
-        s.dt,
+        run.dt,
         r.kinks.len()
     );
     let mut out = vec![

@@ -2,6 +2,7 @@
 //! the fitted machines as ordinary scenario files. Every function returns text; writing is the
 //! caller's.
 
+use crate::sections::csv_bytes;
 use pkm_agreement::calibration::heldout::Metrics;
 use pkm_agreement::calibration::objective::CollisionAtFit;
 use pkm_agreement::calibration::paper::Machine;
@@ -387,31 +388,10 @@ pub fn markdown(report: &CalibrationReport) -> String {
 
 /// Per-cell CSV of every fit: `fit,manipulator,phi_deg,delta_m,fitted,paper_j,model_j,ratio,log_ratio,error`.
 pub fn cells_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
-    w.write_record([
-        "fit",
-        "manipulator",
-        "phi_deg",
-        "delta_m",
-        "fitted",
-        "paper_j",
-        "model_j",
-        "ratio",
-        "log_ratio",
-        "error",
-    ])
-    .map_err(e)?;
-    for f in [
-        Some(&report.baseline),
-        report.heldout.as_ref(),
-        report.all.as_ref(),
-    ]
-    .into_iter()
-    .flatten()
-    {
+    let mut rows = Vec::new();
+    for f in fits(report) {
         for c in &f.cells {
-            w.write_record([
+            rows.push(vec![
                 f.id.clone(),
                 c.cell.machine.name().to_string(),
                 format!("{}", c.cell.phi_deg),
@@ -422,180 +402,165 @@ pub fn cells_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
                 c.ratio().map(fmt).unwrap_or_default(),
                 c.ratio().map(|r| fmt(r.ln())).unwrap_or_default(),
                 c.error.clone().unwrap_or_default(),
-            ])
-            .map_err(e)?;
+            ]);
         }
     }
-    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+    csv_bytes(
+        &[
+            "fit",
+            "manipulator",
+            "phi_deg",
+            "delta_m",
+            "fitted",
+            "paper_j",
+            "model_j",
+            "ratio",
+            "log_ratio",
+            "error",
+        ],
+        &rows,
+    )
 }
 
-/// Fitted parameters and summary numbers as CSV: `fit,quantity,value,unit,text,note`, a
-/// number in `value` (unit in `unit`) or a non-numeric value (working modes, names, a claim's
-/// HOLDS/DIFFERS) in `text`, never both.
-pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
-    w.write_record(["fit", "quantity", "value", "unit", "text", "note"])
-        .map_err(e)?;
-    for f in [
+/// The baseline, held-out and all-cells fits of `report`, those that ran, in that order.
+fn fits(report: &CalibrationReport) -> impl Iterator<Item = &FitReport> {
+    [
         Some(&report.baseline),
         report.heldout.as_ref(),
         report.all.as_ref(),
     ]
     .into_iter()
     .flatten()
-    {
-        let b = &f.fit.best;
-        // A number goes to `value` (with its unit), anything else (working modes, names,
-        // verdicts) to `text`: the `value` column is numeric only.
+}
+
+/// Fitted parameters and summary numbers as CSV: `fit,quantity,value,unit,text,note`, a
+/// number in `value` (unit in `unit`) or a non-numeric value (working modes, names, a claim's
+/// HOLDS/DIFFERS) in `text`, never both.
+pub fn params_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
+    let mut rows = Vec::new();
+    for f in fits(report) {
         let mut row = |q: &str, v: String, u: &str, n: String| {
+            // A number goes to `value` (with its unit), anything else (working modes, names,
+            // verdicts) to `text`: the `value` column is numeric only.
             let (num, text) = if v.parse::<f64>().is_ok() {
-                (v.as_str(), "")
+                (v, String::new())
             } else {
-                ("", v.as_str())
+                (String::new(), v)
             };
-            w.write_record([f.id.as_str(), q, num, u, text, n.as_str()])
+            rows.push(vec![f.id.clone(), q.into(), num, u.into(), text, n]);
         };
-        for id in ParamId::ALL {
-            let note = f
-                .profiles
-                .iter()
-                .find(|p| p.param == id)
-                .map(profile_note)
-                .unwrap_or_else(|| "not searched".into());
-            row(
-                id.name(),
-                fmt(id.display(b.params.get(id))),
-                id.unit(),
-                note,
-            )
-            .map_err(e)?;
-        }
-        let d = &b.discrete;
-        row("modes_3rrr", modes(&d.modes3), "", String::new()).map_err(e)?;
-        row("modes_4rrr", modes(&d.modes4), "", String::new()).map_err(e)?;
-        row(
-            "guide_leg",
-            (d.guide_leg + 1).to_string(),
-            "",
-            "1-based".into(),
-        )
-        .map_err(e)?;
-        row("guide_sign", d.guide_sign.to_string(), "", "+1 = +x".into()).map_err(e)?;
-        row(
-            "inertia_about_proximal_link",
-            d.inertia_ref[0].name().into(),
-            "",
-            String::new(),
-        )
-        .map_err(e)?;
-        row(
-            "inertia_about_distal_link",
-            d.inertia_ref[1].name().into(),
-            "",
-            String::new(),
-        )
-        .map_err(e)?;
-        row("accounting", b.accounting.name().into(), "", String::new()).map_err(e)?;
-        row(
-            "objective_search",
-            fmt(b.score.objective),
-            "",
-            String::new(),
-        )
-        .map_err(e)?;
-        row("objective_full", fmt(f.objective_final), "", String::new()).map_err(e)?;
-        row("time_scale", fmt(f.time_scale), "", String::new()).map_err(e)?;
-        row(
-            "horizontal_duration",
-            fmt(f.horizontal_duration),
-            "s",
-            String::new(),
-        )
-        .map_err(e)?;
-        row(
-            "vertical_duration",
-            fmt(f.vertical_duration),
-            "s",
-            String::new(),
-        )
-        .map_err(e)?;
-        row(
-            "spearman_in_sample",
-            fmt(f.in_sample.spearman),
-            "",
-            String::new(),
-        )
-        .map_err(e)?;
-        row(
-            "mean_abs_log_in_sample",
-            fmt(f.in_sample.mean_abs_log),
-            "",
-            String::new(),
-        )
-        .map_err(e)?;
-        if let Some(h) = &f.held_out {
-            row("spearman_held_out", fmt(h.spearman), "", String::new()).map_err(e)?;
-            row(
-                "mean_abs_log_held_out",
-                fmt(h.mean_abs_log),
-                "",
-                String::new(),
-            )
-            .map_err(e)?;
-        }
-        for c in &f.claims {
-            row(
-                &format!("claim: {}", c.name),
-                c.model.verdict().to_string(),
-                "",
-                c.model.detail.clone(),
-            )
-            .map_err(e)?;
-        }
-        row(
-            "sweep_evaluations",
-            f.fit.sweep_evaluations.to_string(),
-            "",
-            String::new(),
-        )
-        .map_err(e)?;
-        row(
-            "cell_evaluations",
-            f.fit.cell_evaluations.to_string(),
-            "",
-            String::new(),
-        )
-        .map_err(e)?;
+        param_rows(f, &mut row);
+        summary_rows(f, &mut row);
     }
-    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+    csv_bytes(&["fit", "quantity", "value", "unit", "text", "note"], &rows)
+}
+
+/// One `params.csv` row: quantity, value, unit, note.
+type Row<'a> = dyn FnMut(&str, String, &str, String) + 'a;
+
+/// The fitted parameters of `f` (each with how well the search determined it) and its
+/// discrete choices, as `params.csv` rows.
+fn param_rows(f: &FitReport, row: &mut Row) {
+    let b = &f.fit.best;
+    for id in ParamId::ALL {
+        let note = f
+            .profiles
+            .iter()
+            .find(|p| p.param == id)
+            .map(profile_note)
+            .unwrap_or_else(|| "not searched".into());
+        row(
+            id.name(),
+            fmt(id.display(b.params.get(id))),
+            id.unit(),
+            note,
+        );
+    }
+    let d = &b.discrete;
+    row("modes_3rrr", modes(&d.modes3), "", String::new());
+    row("modes_4rrr", modes(&d.modes4), "", String::new());
+    let leg = (d.guide_leg + 1).to_string();
+    row("guide_leg", leg, "", "1-based".into());
+    row("guide_sign", d.guide_sign.to_string(), "", "+1 = +x".into());
+    let inertia = [
+        ("inertia_about_proximal_link", d.inertia_ref[0]),
+        ("inertia_about_distal_link", d.inertia_ref[1]),
+    ];
+    for (q, r) in inertia {
+        row(q, r.name().into(), "", String::new());
+    }
+    row("accounting", b.accounting.name().into(), "", String::new());
+}
+
+/// The objective, timing, rank-agreement, claim and effort figures of `f`, as `params.csv`
+/// rows.
+fn summary_rows(f: &FitReport, row: &mut Row) {
+    let none = String::new;
+    row(
+        "objective_search",
+        fmt(f.fit.best.score.objective),
+        "",
+        none(),
+    );
+    row("objective_full", fmt(f.objective_final), "", none());
+    row("time_scale", fmt(f.time_scale), "", none());
+    row(
+        "horizontal_duration",
+        fmt(f.horizontal_duration),
+        "s",
+        none(),
+    );
+    row("vertical_duration", fmt(f.vertical_duration), "s", none());
+    row("spearman_in_sample", fmt(f.in_sample.spearman), "", none());
+    row(
+        "mean_abs_log_in_sample",
+        fmt(f.in_sample.mean_abs_log),
+        "",
+        none(),
+    );
+    if let Some(h) = &f.held_out {
+        row("spearman_held_out", fmt(h.spearman), "", none());
+        row("mean_abs_log_held_out", fmt(h.mean_abs_log), "", none());
+    }
+    for c in &f.claims {
+        let q = format!("claim: {}", c.name);
+        row(
+            &q,
+            c.model.verdict().to_string(),
+            "",
+            c.model.detail.clone(),
+        );
+    }
+    let evaluations = [
+        ("sweep_evaluations", f.fit.sweep_evaluations),
+        ("cell_evaluations", f.fit.cell_evaluations),
+    ];
+    for (q, n) in evaluations {
+        row(q, n.to_string(), "", none());
+    }
 }
 
 /// The objective slices as CSV: `fit,parameter,value,objective` (values in the parameter's
 /// display unit).
 pub fn profiles_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
-    w.write_record(["fit", "parameter", "value", "unit", "objective"])
-        .map_err(e)?;
+    let mut rows = Vec::new();
     for f in [report.heldout.as_ref(), report.all.as_ref()]
         .into_iter()
         .flatten()
     {
         for p in &f.profiles {
             for (x, v) in &p.points {
-                w.write_record([
+                rows.push(vec![
                     f.id.clone(),
                     p.param.name().into(),
                     fmt(p.param.display(*x)),
                     p.param.unit().into(),
                     fmt(*v),
-                ])
-                .map_err(e)?;
+                ]);
             }
         }
     }
-    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+    csv_bytes(&["fit", "parameter", "value", "unit", "objective"], &rows)
 }
 
 fn full_samples(report: &CalibrationReport) -> usize {
@@ -609,9 +574,6 @@ fn full_samples(report: &CalibrationReport) -> usize {
 /// Wall times of the run as CSV (`quantity,seconds,note`): the only output that changes from run
 /// to run.
 pub fn timing_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
-    w.write_record(["quantity", "seconds", "note"]).map_err(e)?;
     let mut rows: Vec<(String, Option<f64>, String)> = vec![
         (
             "sweep_search_fidelity".into(),
@@ -651,11 +613,11 @@ pub fn timing_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
         ));
     }
     rows.push(("total".into(), Some(report.seconds), String::new()));
-    for (q, v, n) in rows {
-        w.write_record([q, v.map(fmt).unwrap_or_default(), n])
-            .map_err(e)?;
-    }
-    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+    let rows: Vec<Vec<String>> = rows
+        .into_iter()
+        .map(|(q, v, n)| vec![q, v.map(fmt).unwrap_or_default(), n])
+        .collect();
+    csv_bytes(&["quantity", "seconds", "note"], &rows)
 }
 
 fn v2(x: f64, y: f64) -> String {

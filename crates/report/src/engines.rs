@@ -123,11 +123,11 @@ fn plotted(run: &Run) -> Plotted {
     p
 }
 
-fn plotted_csv(run_label: &str, p: &Plotted, w: &mut csv::Writer<Vec<u8>>) -> Result<(), Error> {
-    let csv_err = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
+/// The plotted series of one run as `torques.csv` rows (see [`TORQUES_CSV_HEADER`]).
+fn plotted_csv(run_label: &str, p: &Plotted, rows: &mut Vec<Vec<String>>) {
     for (k, &t) in p.t.iter().enumerate() {
         for (j, &leg) in p.legs.iter().enumerate() {
-            w.write_record([
+            rows.push(vec![
                 run_label.to_string(),
                 fmt(t),
                 (leg + 1).to_string(),
@@ -139,12 +139,21 @@ fn plotted_csv(run_label: &str, p: &Plotted, w: &mut csv::Writer<Vec<u8>>) -> Re
                 } else {
                     String::new()
                 },
-            ])
-            .map_err(csv_err)?;
+            ]);
         }
     }
-    Ok(())
 }
+
+/// `torques.csv`'s columns: the run, time (s), the actuator (1-based), its analytic and measured
+/// torques (N·m) and the largest interior error in the bin relative to the actuator's peak.
+const TORQUES_CSV_HEADER: [&str; 6] = [
+    "run",
+    "t_s",
+    "actuator",
+    "tau_analytic_nm",
+    "tau_measured_nm",
+    "rel_error_interior",
+];
 
 fn torque_figure(sc: &str, run: &Run, p: &Plotted) -> Result<String, Error> {
     let names: Vec<(String, String, String)> = p
@@ -456,23 +465,14 @@ fn energy_table(scoring: &[&Run]) -> String {
 /// One torque figure per scored run into `s`, and the plotted series as one CSV.
 fn torque_figures(s: &mut Section, sc: &Scenario, scoring: &[&Run]) -> Result<(), Error> {
     let slug = slug(&sc.name);
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record([
-        "run",
-        "t",
-        "actuator",
-        "tau_analytic",
-        "tau_measured",
-        "rel_error_interior",
-    ])
-    .map_err(|e| Error::Invalid(format!("csv: {e}")))?;
+    let mut rows = Vec::new();
     for run in scoring {
         let p = plotted(run);
         let stem = match &run.kind {
             RunKind::Split { fed } => format!("torques_split_fed{}", legs_text(fed, "_")),
             _ => "torques_motion".into(),
         };
-        plotted_csv(&run.kind.label(), &p, &mut w)?;
+        plotted_csv(&run.kind.label(), &p, &mut rows);
         s.figure(
             format!("{slug}/{stem}.svg"),
             format!(
@@ -485,13 +485,10 @@ fn torque_figures(s: &mut Section, sc: &Scenario, scoring: &[&Run]) -> Result<()
             torque_figure(&sc.name, run, &p)?,
         );
     }
-    let bytes = w
-        .into_inner()
-        .map_err(|e| Error::Invalid(format!("csv: {e}")))?;
     s.data(
         format!("{slug}/torques.csv"),
-        "the plotted torque series (binned as in the figures)",
-        bytes,
+        "the plotted torque series (binned as in the figures; SI units in the header)",
+        crate::sections::csv_bytes(&TORQUES_CSV_HEADER, &rows)?,
     );
     Ok(())
 }
