@@ -7,7 +7,9 @@ use anyhow::Result;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use pkm_harness::calibration::collision_check::LayeredCollision;
 use pkm_harness::calibration::paper::Machine;
-use pkm_harness::calibration::{self, fit::Progress, CalibrationConfig};
+use pkm_harness::calibration::{
+    self, fit::Progress, CalibrationConfig, CalibrationReport, FitReport,
+};
 use pkm_harness::error::Error;
 use pkm_harness::report::calibration as render;
 use pkm_harness::scenario::output::OutputDir;
@@ -78,6 +80,28 @@ impl Progress for Bar {
 pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
     let out = OutputDir::claim(&a.out)?;
     let fitted_out = OutputDir::claim(&a.scenarios_out)?;
+    let (cfg, hook) = config(&a, limits)?;
+    let bar = Bar(Mutex::new(None), std::io::stderr().is_terminal());
+    let report = calibration::calibrate(&cfg, &bar)?;
+    if let Ok(mut g) = bar.0.lock() {
+        if let Some(b) = g.take() {
+            b.finish_and_clear();
+        }
+    }
+    write(&a, &report, &out, &fitted_out)?;
+    let mut outcome = Outcome::Passed;
+    for f in [&report.heldout, &report.all].into_iter().flatten() {
+        if !print_fit(f) {
+            outcome = Outcome::Failed;
+        }
+    }
+    print_totals(&a, &report, &hook);
+    Ok(outcome)
+}
+
+/// The search's configuration from the arguments, with the layered-collision constraint of the
+/// bundled scenarios (returned too, for its counters).
+fn config(a: &Args, limits: &Limits) -> Result<(CalibrationConfig, Arc<LayeredCollision>)> {
     let mut cfg = CalibrationConfig::new(Path::new("."));
     cfg.fit.seed = a.seed;
     if let Some(s) = a.starts {
@@ -96,23 +120,27 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
         .collect::<Result<Vec<_>, Error>>()?;
     let hook = Arc::new(LayeredCollision::new(specs, cfg.constraints.grid));
     cfg.constraints.collision = Some(hook.clone());
-    let bar = Bar(Mutex::new(None), std::io::stderr().is_terminal());
-    let report = calibration::calibrate(&cfg, &bar)?;
-    if let Ok(mut g) = bar.0.lock() {
-        if let Some(b) = g.take() {
-            b.finish_and_clear();
-        }
-    }
+    Ok((cfg, hook))
+}
+
+/// Writes the calibration's Markdown and CSVs into `out` and its fitted scenarios (each loaded
+/// back as an ordinary scenario first) into `fitted_out`.
+fn write(
+    a: &Args,
+    report: &CalibrationReport,
+    out: &OutputDir,
+    fitted_out: &OutputDir,
+) -> Result<()> {
     let results: Vec<(&str, Vec<u8>)> = vec![
-        ("calibration.md", render::markdown(&report).into_bytes()),
-        ("cells.csv", render::cells_csv(&report)?),
-        ("params.csv", render::params_csv(&report)?),
-        ("profiles.csv", render::profiles_csv(&report)?),
-        ("timing.csv", render::timing_csv(&report)?),
+        ("calibration.md", render::markdown(report).into_bytes()),
+        ("cells.csv", render::cells_csv(report)?),
+        ("params.csv", render::params_csv(report)?),
+        ("profiles.csv", render::profiles_csv(report)?),
+        ("timing.csv", render::timing_csv(report)?),
     ];
     let mut fitted: Vec<(String, String)> = Vec::new();
     if let Some(primary) = report.primary() {
-        for (name, text) in render::fitted_scenarios(&report, primary) {
+        for (name, text) in render::fitted_scenarios(report, primary) {
             // The written file must load as an ordinary scenario.
             Scenario::from_toml(&text, &a.scenarios_out.join(&name))?;
             fitted.push((name, text));
@@ -129,64 +157,71 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
             say!("wrote {}", p.display());
         }
     }
-    let mut outcome = Outcome::Passed;
-    for f in [&report.heldout, &report.all].into_iter().flatten() {
-        let b = &f.fit.best;
+    Ok(())
+}
+
+/// Prints one fit's summary; `false` when a cell of it could not be evaluated.
+fn print_fit(f: &FitReport) -> bool {
+    let b = &f.fit.best;
+    say!(
+        "{}: accounting {}, objective {:.4} (full raster), s* = {:.4} (line {:.4} s, step {:.4} s)",
+        f.id,
+        b.accounting.name(),
+        f.objective_final,
+        f.time_scale,
+        f.horizontal_duration,
+        f.vertical_duration
+    );
+    say!(
+        "  in-sample: Spearman {:.3}, mean |ln ratio| {:.4}",
+        f.in_sample.spearman,
+        f.in_sample.mean_abs_log
+    );
+    if let Some(h) = &f.held_out {
         say!(
-            "{}: accounting {}, objective {:.4} (full raster), s* = {:.4} (line {:.4} s, step {:.4} s)",
-            f.id,
-            b.accounting.name(),
-            f.objective_final,
-            f.time_scale,
-            f.horizontal_duration,
-            f.vertical_duration
+            "  held-out:  Spearman {:.3}, mean |ln ratio| {:.4}",
+            h.spearman,
+            h.mean_abs_log
         );
-        say!(
-            "  in-sample: Spearman {:.3}, mean |ln ratio| {:.4}",
-            f.in_sample.spearman,
-            f.in_sample.mean_abs_log
-        );
-        if let Some(h) = &f.held_out {
-            say!(
-                "  held-out:  Spearman {:.3}, mean |ln ratio| {:.4}",
-                h.spearman,
-                h.mean_abs_log
-            );
-        }
-        for c in &f.claims {
-            say!(
-                "  claim {:<40} paper {:<7} model {:<7} {}",
-                c.name,
-                c.paper.verdict(),
-                c.model.verdict(),
-                c.model.detail
-            );
-        }
-        say!(
-            "  {} sweep evaluations, {} cell evaluations, {} NM runs in {:.1} s",
-            f.fit.sweep_evaluations,
-            f.fit.cell_evaluations,
-            f.fit.runs,
-            f.fit.seconds
-        );
-        if f.cells.iter().any(|c| c.model.is_none()) {
-            outcome = Outcome::Failed;
-        }
     }
+    for c in &f.claims {
+        say!(
+            "  claim {:<40} paper {:<7} model {:<7} {}",
+            c.name,
+            c.paper.verdict(),
+            c.model.verdict(),
+            c.model.detail
+        );
+    }
+    say!(
+        "  {} sweep evaluations, {} cell evaluations, {} NM runs in {:.1} s",
+        f.fit.sweep_evaluations,
+        f.fit.cell_evaluations,
+        f.fit.runs,
+        f.fit.seconds
+    );
+    f.cells.iter().all(|c| c.model.is_some())
+}
+
+/// Prints the collision constraint's counters and the run's timings.
+fn print_totals(a: &Args, report: &CalibrationReport, hook: &LayeredCollision) {
     say!(
         "collision check: {} machine verdicts, {} with a violation, {:.2} s of thread time",
         hook.calls(),
         hook.violated(),
         hook.seconds()
     );
+    let full_cell = report
+        .full_cell_seconds
+        .map_or_else(|| "not run".into(), |s| format!("{s:.4} s"));
     say!(
-        "one 72-cell sweep: {:.4} s (search fidelity), {:.4} s (screening); one full-raster cell {:?} s; total {:.1} s on {} threads; wrote {}",
+        "one {}-cell sweep: {:.4} s (search fidelity), {:.4} s (screening); one full-raster cell: {}; total {:.1} s on {} threads; wrote {}",
+        report.baseline.cells.len(),
         report.sweep_seconds,
         report.screen_sweep_seconds,
-        report.full_cell_seconds,
+        full_cell,
         report.seconds,
         report.threads,
         a.out.display()
     );
-    Ok(outcome)
 }

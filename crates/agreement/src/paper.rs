@@ -726,7 +726,29 @@ pub fn compare(
         .iter()
         .map(|&a| EnergyTable::from_run(results, a))
         .collect();
-    // A cell is compared when some result stands for it (under any accounting).
+    let (cells, unmatched) = compared_cells(paper, &runs);
+    let claims: Vec<(Accounting, Vec<Claim>)> = Accounting::ALL
+        .iter()
+        .map(|&a| (a, self::claims(&runs[a.index()], paper)))
+        .collect();
+    let fits: Vec<AccountingFit> = Accounting::ALL
+        .iter()
+        .map(|&a| accounting_fit(a, paper, &runs[a.index()], &cells, &claims[a.index()].1))
+        .collect();
+    PaperComparison {
+        paper: paper.clone(),
+        cells,
+        unmatched,
+        best: best_fit(&fits),
+        fits,
+        primary,
+        claims,
+        paper_claims: self::claims(paper, paper),
+    }
+}
+
+/// The paper's cells some result stands for (under any accounting), and how many have none.
+fn compared_cells(paper: &EnergyTable, runs: &[EnergyTable]) -> (Vec<ComparedCell>, usize) {
     let mut cells = Vec::new();
     let mut unmatched = 0;
     for p in &paper.cells {
@@ -744,51 +766,55 @@ pub fn compare(
             });
         }
     }
-    let claims: Vec<(Accounting, Vec<Claim>)> = Accounting::ALL
+    (cells, unmatched)
+}
+
+/// How well the run's energies under accounting `a` (`run`) follow the paper's: rank
+/// correlation, median ratio, the RMS log error after normalising both by their reference
+/// cells, and how many of the claims (`claims`, evaluated on `run`) hold.
+fn accounting_fit(
+    a: Accounting,
+    paper: &EnergyTable,
+    run: &EnergyTable,
+    cells: &[ComparedCell],
+    claims: &[Claim],
+) -> AccountingFit {
+    let k = a.index();
+    let pairs: Vec<(f64, f64)> = cells
         .iter()
-        .map(|&a| (a, self::claims(&runs[a.index()], paper)))
+        .filter_map(|c| c.run[k].map(|r| (c.paper, r)))
         .collect();
-    let paper_ref = paper.reference();
-    let fits: Vec<AccountingFit> = Accounting::ALL
-        .iter()
-        .map(|&a| {
-            let k = a.index();
-            let pairs: Vec<(f64, f64)> = cells
+    let (pv, rv): (Vec<f64>, Vec<f64>) = pairs.iter().copied().unzip();
+    let rms = match (paper.reference(), run.reference()) {
+        (Some(pr), Some(rr)) if pr > 0.0 && rr > 0.0 => {
+            let logs: Vec<f64> = pairs
                 .iter()
-                .filter_map(|c| c.run[k].map(|r| (c.paper, r)))
+                .filter(|(p, r)| *p > 0.0 && *r > 0.0)
+                .map(|(p, r)| ((r / rr) / (p / pr)).ln())
                 .collect();
-            let (pv, rv): (Vec<f64>, Vec<f64>) = pairs.iter().copied().unzip();
-            let run_ref = runs[k].reference();
-            let rms = match (paper_ref, run_ref) {
-                (Some(pr), Some(rr)) if pr > 0.0 && rr > 0.0 => {
-                    let logs: Vec<f64> = pairs
-                        .iter()
-                        .filter(|(p, r)| *p > 0.0 && *r > 0.0)
-                        .map(|(p, r)| ((r / rr) / (p / pr)).ln())
-                        .collect();
-                    (!logs.is_empty()).then(|| {
-                        (logs.iter().map(|l| l * l).sum::<f64>() / logs.len() as f64).sqrt()
-                    })
-                }
-                _ => None,
-            };
-            let cl = &claims[k].1;
-            AccountingFit {
-                accounting: a,
-                cells: pairs.len(),
-                spearman: spearman(&pv, &rv),
-                median_ratio: median(pairs.iter().map(|(p, r)| r / p).collect()),
-                rms_log_normalised: rms,
-                claims_held: cl
-                    .iter()
-                    .filter(|c| c.outcome.as_ref().is_ok_and(|c| c.passed()))
-                    .count(),
-                claims_evaluated: cl.iter().filter(|c| c.outcome.is_ok()).count(),
-            }
-        })
-        .collect();
-    let best = fits
-        .iter()
+            (!logs.is_empty())
+                .then(|| (logs.iter().map(|l| l * l).sum::<f64>() / logs.len() as f64).sqrt())
+        }
+        _ => None,
+    };
+    AccountingFit {
+        accounting: a,
+        cells: pairs.len(),
+        spearman: spearman(&pv, &rv),
+        median_ratio: median(pairs.iter().map(|(p, r)| r / p).collect()),
+        rms_log_normalised: rms,
+        claims_held: claims
+            .iter()
+            .filter(|c| c.outcome.as_ref().is_ok_and(|c| c.passed()))
+            .count(),
+        claims_evaluated: claims.iter().filter(|c| c.outcome.is_ok()).count(),
+    }
+}
+
+/// The accounting that explains the table best: most claims held, then the highest rank
+/// correlation, then the smallest normalised RMS log error (the first of equals).
+fn best_fit(fits: &[AccountingFit]) -> Option<Accounting> {
+    fits.iter()
         .filter(|f| f.spearman.is_some())
         .fold(None, |acc: Option<&AccountingFit>, f| match acc {
             None => Some(f),
@@ -806,15 +832,5 @@ pub fn compare(
                 Some(if better { f } else { a })
             }
         })
-        .map(|f| f.accounting);
-    PaperComparison {
-        paper: paper.clone(),
-        cells,
-        unmatched,
-        fits,
-        best,
-        primary,
-        claims,
-        paper_claims: self::claims(paper, paper),
-    }
+        .map(|f| f.accounting)
 }

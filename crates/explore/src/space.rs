@@ -285,20 +285,7 @@ impl Space {
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let rel = |p: &str| dir.join(p);
-        if raw.name.is_empty()
-            || !raw
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_')
-        {
-            return Err(err(
-                "name",
-                format!(
-                    "`{}`: use letters, digits and `_` only (it names files)",
-                    raw.name
-                ),
-            ));
-        }
+        check_name(&raw.name, &err)?;
         let template_path = rel(&raw.template);
         let template_text = std::fs::read_to_string(&template_path)
             .map_err(|e| err("template", format!("{}: {e}", template_path.display())))?;
@@ -306,29 +293,7 @@ impl Space {
         let template: toml::Table = toml::from_str(&template_text)
             .map_err(|e| err("template", format!("{}: {e}", template_path.display())))?;
         let ranges = parse_ranges(&raw.parameters, &scenario, &err)?;
-        let sampling = &raw.sampling;
-        let method = match sampling.method.as_str() {
-            "sobol" => Method::Sobol,
-            "latin_hypercube" => Method::LatinHypercube,
-            m => {
-                return Err(err(
-                    "sampling.method",
-                    format!("`{m}`: known methods are \"sobol\" and \"latin_hypercube\""),
-                ))
-            }
-        };
-        if !(1..=1_000_000_000).contains(&sampling.designs) {
-            return Err(err(
-                "sampling.designs",
-                format!("{}: need 1 to 10⁹ designs", sampling.designs),
-            ));
-        }
-        if sampling.seed < 0 {
-            return Err(err(
-                "sampling.seed",
-                format!("{}: must be ≥ 0", sampling.seed),
-            ));
-        }
+        let (method, designs, seed) = parse_sampling(&raw.sampling, &err)?;
         let objectives = parse_objectives(&raw.objectives, &err)?;
         let accounting = match &raw.accounting {
             None => scenario.accounting,
@@ -341,38 +306,10 @@ impl Space {
                 )
             })?,
         };
-        let c = raw.constraints.as_ref();
-        let min_leg_measure = c.and_then(|c| c.min_leg_measure).unwrap_or(0.05);
-        let min_parallel_measure = c.and_then(|c| c.min_parallel_measure).unwrap_or(0.02);
-        for (f, v) in [
-            ("constraints.min_leg_measure", min_leg_measure),
-            ("constraints.min_parallel_measure", min_parallel_measure),
-        ] {
-            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
-                return Err(err(f, format!("{v}: must lie in [0, 1)")));
-            }
-        }
+        let (min_leg_measure, min_parallel_measure) =
+            parse_constraints(raw.constraints.as_ref(), &err)?;
         let screening = parse_screening(&raw.screening, &scenario.trajectory, &err)?;
-        let v = raw.validation.as_ref();
-        let validate_designs = v.and_then(|v| v.designs).unwrap_or(3);
-        if !(0..=1000).contains(&validate_designs) {
-            return Err(err(
-                "validation.designs",
-                format!("{validate_designs}: need 0 to 1000"),
-            ));
-        }
-        let paper_table = rel(v
-            .and_then(|v| v.paper_table.as_deref())
-            .unwrap_or("../data/paper_table2.csv"));
-        let references: Vec<PathBuf> = raw.references.iter().map(|r| rel(r)).collect();
-        for (k, r) in references.iter().enumerate() {
-            if !r.is_file() {
-                return Err(err(
-                    &format!("references[{k}]"),
-                    format!("{}: no such file", r.display()),
-                ));
-            }
-        }
+        let (validate_designs, paper_table, references) = parse_validation(&raw, &rel, &err)?;
         Ok(Space {
             path: path.to_path_buf(),
             name: raw.name.clone(),
@@ -381,19 +318,110 @@ impl Space {
             template,
             scenario,
             ranges,
-            designs: sampling.designs as usize,
+            designs,
             method,
-            seed: sampling.seed as u64,
+            seed,
             objectives,
             accounting,
             min_leg_measure,
             min_parallel_measure,
             screening,
-            validate_designs: validate_designs as usize,
+            validate_designs,
             paper_table,
             references,
         })
     }
+}
+
+/// Checks a space's name: it names files, so letters, digits and `_` only.
+fn check_name(name: &str, err: &dyn Fn(&str, String) -> Error) -> Result<(), Error> {
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        return Err(err(
+            "name",
+            format!("`{name}`: use letters, digits and `_` only (it names files)"),
+        ));
+    }
+    Ok(())
+}
+
+/// The `[sampling]` table: the design method, the number of designs and the seed.
+fn parse_sampling(
+    sampling: &FileSampling,
+    err: &dyn Fn(&str, String) -> Error,
+) -> Result<(Method, usize, u64), Error> {
+    let method = match sampling.method.as_str() {
+        "sobol" => Method::Sobol,
+        "latin_hypercube" => Method::LatinHypercube,
+        m => {
+            return Err(err(
+                "sampling.method",
+                format!("`{m}`: known methods are \"sobol\" and \"latin_hypercube\""),
+            ))
+        }
+    };
+    if !(1..=1_000_000_000).contains(&sampling.designs) {
+        return Err(err(
+            "sampling.designs",
+            format!("{}: need 1 to 10⁹ designs", sampling.designs),
+        ));
+    }
+    if sampling.seed < 0 {
+        return Err(err(
+            "sampling.seed",
+            format!("{}: must be ≥ 0", sampling.seed),
+        ));
+    }
+    Ok((method, sampling.designs as usize, sampling.seed as u64))
+}
+
+/// The `[constraints]` table: the smallest leg and parallel measures a feasible design keeps
+/// along the path (defaults 0.05 and 0.02), each in [0, 1).
+fn parse_constraints(
+    c: Option<&FileConstraints>,
+    err: &dyn Fn(&str, String) -> Error,
+) -> Result<(f64, f64), Error> {
+    let min_leg_measure = c.and_then(|c| c.min_leg_measure).unwrap_or(0.05);
+    let min_parallel_measure = c.and_then(|c| c.min_parallel_measure).unwrap_or(0.02);
+    for (f, v) in [
+        ("constraints.min_leg_measure", min_leg_measure),
+        ("constraints.min_parallel_measure", min_parallel_measure),
+    ] {
+        if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+            return Err(err(f, format!("{v}: must lie in [0, 1)")));
+        }
+    }
+    Ok((min_leg_measure, min_parallel_measure))
+}
+
+/// The `[validation]` table and the reference machines: how many front designs to validate
+/// (default 3, at most 1000), the paper's table (relative to the space file) and the reference
+/// scenarios, each of which must exist.
+fn parse_validation(
+    raw: &FileSpace,
+    rel: &dyn Fn(&str) -> PathBuf,
+    err: &dyn Fn(&str, String) -> Error,
+) -> Result<(usize, PathBuf, Vec<PathBuf>), Error> {
+    let v = raw.validation.as_ref();
+    let validate_designs = v.and_then(|v| v.designs).unwrap_or(3);
+    if !(0..=1000).contains(&validate_designs) {
+        return Err(err(
+            "validation.designs",
+            format!("{validate_designs}: need 0 to 1000"),
+        ));
+    }
+    let paper_table = rel(v
+        .and_then(|v| v.paper_table.as_deref())
+        .unwrap_or("../data/paper_table2.csv"));
+    let references: Vec<PathBuf> = raw.references.iter().map(|r| rel(r)).collect();
+    for (k, r) in references.iter().enumerate() {
+        if !r.is_file() {
+            return Err(err(
+                &format!("references[{k}]"),
+                format!("{}: no such file", r.display()),
+            ));
+        }
+    }
+    Ok((validate_designs as usize, paper_table, references))
 }
 
 fn parse_ranges(

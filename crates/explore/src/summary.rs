@@ -17,6 +17,15 @@ fn sig(v: f64) -> String {
 
 /// The summary page (`summary.md`).
 pub fn markdown(space: &Space, st: &Study) -> String {
+    let mut s = header_text(space, st);
+    s += &front_table(space, st);
+    s += &references_table(space, st);
+    s += &shortcut_section(space, st);
+    s
+}
+
+/// The title, the space, the feasibility counts and the front's heading and objectives.
+fn header_text(space: &Space, st: &Study) -> String {
     let acc = space.accounting;
     let feasible = st.rows.iter().filter(|r| r.feasible()).count();
     let mut codes: Vec<(String, usize)> = Vec::new();
@@ -55,6 +64,13 @@ pub fn markdown(space: &Space, st: &Study) -> String {
         .collect::<Vec<_>>()
         .join(", ");
     s += " (energy minimised, the worst parallel measure along the path maximised). The collision-free φ range is not screened; the validated designs' reports hold their collision sweep.\n\n";
+    s
+}
+
+/// The front's designs as a table: parameters, screened objectives, validation verdict.
+fn front_table(space: &Space, st: &Study) -> String {
+    let acc = space.accounting;
+    let mut s = String::new();
     let head: Vec<&str> = space.ranges.iter().map(|r| r.param.column()).collect();
     s += &format!(
         "| design | {} | energy (J) | min parallel measure | min leg measure | validation |\n|---|{}---|---|---|---|\n",
@@ -95,6 +111,13 @@ pub fn markdown(space: &Space, st: &Study) -> String {
             sc.map(|s| sig(s.min_leg_measure)).unwrap_or_default(),
         );
     }
+    s
+}
+
+/// The reference machines screened with the same shortcut.
+fn references_table(space: &Space, st: &Study) -> String {
+    let acc = space.accounting;
+    let mut s = String::new();
     s += "\n## Reference machines\n\nScreened with the same shortcut at their written φ and δ.\n\n| machine | energy (J) | min parallel measure | verdict |\n|---|---|---|---|\n";
     for r in &st.references {
         match &r.outcome {
@@ -122,7 +145,6 @@ pub fn markdown(space: &Space, st: &Study) -> String {
             }
         }
     }
-    s += &shortcut_section(space, st);
     s
 }
 
@@ -176,7 +198,15 @@ pub fn svg(space: &Space, st: &Study) -> Result<String, Error> {
     Ok(buf)
 }
 
-fn draw(space: &Space, st: &Study, buf: &mut String) -> DrawResult {
+/// The plotted points: every feasible design, the front (in front order) and the named
+/// reference machines, each as (energy (J), worst parallel measure).
+struct Points {
+    cloud: Vec<(f64, f64)>,
+    front: Vec<(f64, f64)>,
+    refs: Vec<(String, (f64, f64))>,
+}
+
+fn points(space: &Space, st: &Study) -> Points {
     let acc = space.accounting.index();
     let pt = |s: &crate::screen::Screened| (s.energy[acc], s.min_parallel_measure);
     let cloud: Vec<(f64, f64)> = st
@@ -202,6 +232,13 @@ fn draw(space: &Space, st: &Study, buf: &mut String) -> DrawResult {
             _ => None,
         })
         .collect();
+    Points { cloud, front, refs }
+}
+
+/// The axes' ranges `(x0, x1, y0, y1)`: the points' bounds padded by 5 % (a unit box without
+/// finite points).
+fn bounds(p: &Points) -> (f64, f64, f64, f64) {
+    let (cloud, refs) = (&p.cloud, &p.refs);
     let all: Vec<(f64, f64)> = cloud
         .iter()
         .chain(refs.iter().map(|(_, p)| p))
@@ -231,6 +268,13 @@ fn draw(space: &Space, st: &Study, buf: &mut String) -> DrawResult {
         (a - d, b + d)
     };
     let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(y0, y1));
+    (x0, x1, y0, y1)
+}
+
+fn draw(space: &Space, st: &Study, buf: &mut String) -> DrawResult {
+    let p = points(space, st);
+    let (x0, x1, y0, y1) = bounds(&p);
+    let Points { cloud, front, refs } = p;
     {
         let root = SVGBackend::with_string(buf, (820, 500)).into_drawing_area();
         root.fill(&WHITE)?;

@@ -67,27 +67,7 @@ pub fn svg(m: &Motion, title: &str) -> String {
         );
         return out;
     };
-    // Bounding box over every frame (m), padded by the widest shape.
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    let mut pad: f64 = 0.0;
-    for f in &m.frames {
-        for b in &f.bodies {
-            pad = pad.max(b.radius);
-            for p in &b.core {
-                for k in 0..2 {
-                    lo[k] = lo[k].min(p[k]);
-                    hi[k] = hi[k].max(p[k]);
-                }
-            }
-        }
-    }
-    let pad = pad + 0.02;
-    let (x0, y0, w, h) = (
-        lo[0] - pad,
-        lo[1] - pad,
-        hi[0] - lo[0] + 2.0 * pad,
-        hi[1] - lo[1] + 2.0 * pad,
-    );
+    let (x0, y0, w, h) = view_box(m);
     let legend = 0.1 * w.max(h);
     let width = 600.0;
     let height = width * (h + legend) / w;
@@ -118,22 +98,7 @@ pub fn svg(m: &Motion, title: &str) -> String {
         .collect();
     let key_times = key_times.join(";");
     let _ = writeln!(out, r#"<g transform="scale(1,-1)">"#);
-    // The platform centre's path, dashed.
-    let centre: Vec<String> = m
-        .frames
-        .iter()
-        .map(|f| {
-            let c = &f.bodies[f.bodies.len() - 1].core;
-            let n = c.len().max(1) as f64;
-            let (x, y) = c.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
-            format!("{},{}", mm(x / n), mm(y / n))
-        })
-        .collect();
-    let _ = writeln!(
-        out,
-        r##"<polyline points="{}" fill="none" stroke="#bbbbbb" stroke-width="1" stroke-dasharray="4 3"/>"##,
-        centre.join(" ")
-    );
+    centre_path_svg(&mut out, m);
     for (i, _) in m.bodies.iter().enumerate() {
         body_svg(&mut out, m, i, &key_times);
     }
@@ -157,6 +122,50 @@ pub fn svg(m: &Motion, title: &str) -> String {
     );
     out.push_str("</svg>\n");
     out
+}
+
+/// The region every frame's shapes cover, padded by the widest shape's radius and 2 cm:
+/// `(x0, y0, width, height)` (m).
+fn view_box(m: &Motion) -> (f64, f64, f64, f64) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let mut pad: f64 = 0.0;
+    for f in &m.frames {
+        for b in &f.bodies {
+            pad = pad.max(b.radius);
+            for p in &b.core {
+                for k in 0..2 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+        }
+    }
+    let pad = pad + 0.02;
+    (
+        lo[0] - pad,
+        lo[1] - pad,
+        hi[0] - lo[0] + 2.0 * pad,
+        hi[1] - lo[1] + 2.0 * pad,
+    )
+}
+
+/// The platform centre's path over the frames, dashed.
+fn centre_path_svg(out: &mut String, m: &Motion) {
+    let centre: Vec<String> = m
+        .frames
+        .iter()
+        .map(|f| {
+            let c = &f.bodies[f.bodies.len() - 1].core;
+            let n = c.len().max(1) as f64;
+            let (x, y) = c.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
+            format!("{},{}", mm(x / n), mm(y / n))
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        r##"<polyline points="{}" fill="none" stroke="#bbbbbb" stroke-width="1" stroke-dasharray="4 3"/>"##,
+        centre.join(" ")
+    );
 }
 
 /// One body: its shape at the first frame, animated through every frame (geometry linear,

@@ -279,6 +279,17 @@ fn fit_claims_and_cells(out: &mut String, f: &FitReport) {
 /// The Markdown section (a fragment starting at a `##` heading).
 pub fn markdown(report: &CalibrationReport) -> String {
     let mut out = String::new();
+    method_text(&mut out, report);
+    baseline_text(&mut out, report);
+    for f in [&report.heldout, &report.all].into_iter().flatten() {
+        fit_section(&mut out, f, report);
+    }
+    findings_text(&mut out, report);
+    out
+}
+
+/// The heading, the objective, the constraints, the search and the evaluation fidelities.
+fn method_text(out: &mut String, report: &CalibrationReport) {
     let _ = writeln!(out, "## Calibration against the paper's Table 2\n");
     let _ = writeln!(
         out,
@@ -309,10 +320,15 @@ pub fn markdown(report: &CalibrationReport) -> String {
         full_samples(report),
         report.config.fit.screen_fidelity.describe(),
     );
+}
+
+/// The bundled guesses scored like a fit, and the paper's claims decided on them.
+fn baseline_text(out: &mut String, report: &CalibrationReport) {
     let base = &report.baseline;
     let _ = writeln!(
         out,
-        "**Baseline** (bundled guesses, `no_regeneration`, time scale fitted): objective {:.4}, {}.\n",
+        "**Baseline** (bundled guesses, `{}`, time scale fitted): objective {:.4}, {}.\n",
+        base.fit.best.accounting.name(),
         base.objective_final,
         metrics_line(&base.in_sample)
     );
@@ -343,10 +359,11 @@ pub fn markdown(report: &CalibrationReport) -> String {
         );
     }
     let _ = writeln!(out);
-    for f in [&report.heldout, &report.all].into_iter().flatten() {
-        fit_section(&mut out, f, report);
-    }
-    // Summary of findings.
+}
+
+/// One line per fit: which of the paper's claims it reproduces, the accounting that explains
+/// the table best.
+fn findings_text(out: &mut String, report: &CalibrationReport) {
     let _ = writeln!(out, "### Findings\n");
     for f in [&report.heldout, &report.all].into_iter().flatten() {
         let failed: Vec<&str> = f
@@ -383,7 +400,6 @@ pub fn markdown(report: &CalibrationReport) -> String {
                 .unwrap_or_else(|| "—".into())
         );
     }
-    out
 }
 
 /// Per-cell CSV of every fit: `fit,manipulator,phi_deg,delta_m,fitted,paper_j,model_j,ratio,log_ratio,error`.

@@ -46,10 +46,61 @@ pub fn drives_section(
          the signed net work Σ∫τω dt (zero on a horizontal rest-to-rest path): what the \
          accounting of Table 2 charges for braking appears here as the regeneration loss.",
     );
-    let mut rows = Vec::new();
-    let mut csv_rows = Vec::new();
-    let mut sets: Vec<(String, Drives)> = Vec::new();
-    let mut splits = Vec::new();
+    let rows = gather(&mut s, studies);
+    s.text(table(&CELL_COLUMNS, &rows.cells));
+    for (src, d) in &rows.sets {
+        s.text(drive_set_text(src, d));
+    }
+    if !rows.splits.is_empty() {
+        splits_text(&mut s, &rows.splits);
+    }
+    s.data(
+        CSV_PATH,
+        "supply energy and its parts per cell, in total and per actuator (J)",
+        csv_bytes(&CSV_HEADER, &rows.csv)?,
+    );
+    s.checks = checks;
+    Ok(s)
+}
+
+/// The drives table's columns.
+const CELL_COLUMNS: [&str; 14] = [
+    "machine",
+    "cell",
+    "φ",
+    "δ (m)",
+    "Table 2 (J)",
+    "supply (J)",
+    "supply / Table 2",
+    "mechanical (J)",
+    "friction (J)",
+    "gear (J)",
+    "copper (J)",
+    "amplifier (J)",
+    "regeneration (J)",
+    "peak current (A)",
+];
+
+/// The section's rows, gathered over the studies.
+struct Rows {
+    /// The cells table's rows.
+    cells: Vec<Vec<String>>,
+    /// The CSV's rows.
+    csv: Vec<Vec<String>>,
+    /// The distinct drive sets, with where each came from.
+    sets: Vec<(String, Drives)>,
+    /// The splits table's rows.
+    splits: Vec<Vec<String>>,
+}
+
+/// Every study's rows (a study that could not run is said in `s`).
+fn gather(s: &mut Section, studies: &[(String, Option<Result<DriveStudy, Error>>)]) -> Rows {
+    let mut rows = Rows {
+        cells: Vec::new(),
+        csv: Vec::new(),
+        sets: Vec::new(),
+        splits: Vec::new(),
+    };
     for (name, st) in studies {
         match st {
             None => {}
@@ -63,68 +114,47 @@ pub fn drives_section(
                         && d.split == st.drives.split
                         && distinct(d) == distinct(&st.drives)
                 };
-                if !sets.iter().any(|(src, d)| *src == st.source && same(d)) {
-                    sets.push((st.source.clone(), st.drives.clone()));
+                if !rows
+                    .sets
+                    .iter()
+                    .any(|(src, d)| *src == st.source && same(d))
+                {
+                    rows.sets.push((st.source.clone(), st.drives.clone()));
                 }
                 for c in &st.cells {
-                    rows.push(cell_row(st, c));
-                    csv_rows.extend(cell_csv(st, c));
+                    rows.cells.push(cell_row(st, c));
+                    rows.csv.extend(cell_csv(st, c));
                 }
-                splits.extend(st.splits.iter().map(|r| split_row(st, r)));
+                rows.splits
+                    .extend(st.splits.iter().map(|r| split_row(st, r)));
             }
         }
     }
+    rows
+}
+
+/// The splits-against-Rapier paragraph and table.
+fn splits_text(s: &mut Section, splits: &[Vec<String>]) {
+    s.text(format!(
+        "Splits against Rapier: the three motors' measured torques against the split's \
+         (relative to each actuator's peak), over the first {} s of the path, the fed leg \
+         given the split's torque. Where the peak limit engages or releases the split's \
+         torques have a kink; the samples within the boundary half-width of a kink are \
+         scored as boundary samples. The minimum-norm split is scored in the simulation \
+         section.",
+        pkm_agreement::drives::SPLIT_DURATION
+    ));
     s.text(table(
         &[
             "machine",
-            "cell",
-            "φ",
-            "δ (m)",
-            "Table 2 (J)",
-            "supply (J)",
-            "supply / Table 2",
-            "mechanical (J)",
-            "friction (J)",
-            "gear (J)",
-            "copper (J)",
-            "amplifier (J)",
-            "regeneration (J)",
-            "peak current (A)",
+            "split",
+            "setting",
+            "rel. RMS",
+            "rel. max",
+            "rel. max at boundaries and kinks",
         ],
-        &rows,
+        splits,
     ));
-    for (src, d) in &sets {
-        s.text(drive_set_text(src, d));
-    }
-    if !splits.is_empty() {
-        s.text(format!(
-            "Splits against Rapier: the three motors' measured torques against the split's \
-             (relative to each actuator's peak), over the first {} s of the path, the fed leg \
-             given the split's torque. Where the peak limit engages or releases the split's \
-             torques have a kink; the samples within the boundary half-width of a kink are \
-             scored as boundary samples. The minimum-norm split is scored in the simulation \
-             section.",
-            pkm_agreement::drives::SPLIT_DURATION
-        ));
-        s.text(table(
-            &[
-                "machine",
-                "split",
-                "setting",
-                "rel. RMS",
-                "rel. max",
-                "rel. max at boundaries and kinks",
-            ],
-            &splits,
-        ));
-    }
-    s.data(
-        CSV_PATH,
-        "supply energy and its parts per cell, in total and per actuator (J)",
-        csv_bytes(&CSV_HEADER, &csv_rows)?,
-    );
-    s.checks = checks;
-    Ok(s)
 }
 
 /// The distinct actuator drives of `d`, in order of first appearance.

@@ -361,37 +361,16 @@ fn analyse(
     let t0 = Instant::now();
     let full = final_evaluation(an, &p, &d, &final_fid);
     let final_seconds = t0.elapsed().as_secs_f64();
-    // Closed-form time scale on the fitted cells.
-    let r: Vec<f64> = obj
-        .grid
-        .iter()
-        .zip(&full)
-        .filter(|(c, _)| obj.is_fitted(c.index))
-        .filter_map(|(c, f)| {
-            f.as_ref()
-                .ok()
-                .map(|(e, _, _)| (e[acc.index()] / table.cells[c.index].energy).ln())
-        })
-        .collect();
-    let (mean, ss) = objective::best_log_offset(&r);
-    let s = (0.5 * mean).exp();
+    let (s, ss) = time_scale(an, &full, acc);
     let k = 1.0 / (s * s);
     let cells = cell_rows(an, &full, k, acc);
-    let side = |fitted: bool| -> Option<Metrics> {
-        let (m, pp): (Vec<f64>, Vec<f64>) = cells
-            .iter()
-            .filter(|c| c.fitted == fitted)
-            .filter_map(|c| c.model.map(|m| (m, c.cell.energy)))
-            .unzip();
-        (!m.is_empty()).then(|| metrics(&m, &pp))
-    };
-    let in_sample = side(true).ok_or_else(|| {
+    let in_sample = side_metrics(&cells, true).ok_or_else(|| {
         Error::Invalid(format!(
             "calibration `{id}`: no fitted cell could be evaluated at the final fidelity"
         ))
     })?;
     let held_out = if cells.iter().any(|c| !c.fitted) {
-        side(false)
+        side_metrics(&cells, false)
     } else {
         None
     };
@@ -433,6 +412,36 @@ fn analyse(
         collision: obj.collision_at(&p, &d),
         fit,
     })
+}
+
+/// The closed-form time scale `s` of the fitted cells (energy ∝ 1/s², so the best log offset
+/// of model against paper fixes it) and the objective left at that scale.
+fn time_scale(an: &Analysis, full: &[FinalCell], acc: Accounting) -> (f64, f64) {
+    let (obj, table) = (an.obj, an.table);
+    let r: Vec<f64> = obj
+        .grid
+        .iter()
+        .zip(full)
+        .filter(|(c, _)| obj.is_fitted(c.index))
+        .filter_map(|(c, f)| {
+            f.as_ref()
+                .ok()
+                .map(|(e, _, _)| (e[acc.index()] / table.cells[c.index].energy).ln())
+        })
+        .collect();
+    let (mean, ss) = objective::best_log_offset(&r);
+    ((0.5 * mean).exp(), ss)
+}
+
+/// Rank and ratio agreement of the cells on one side of the split (`fitted` or held out);
+/// `None` when no cell of that side was evaluated.
+fn side_metrics(cells: &[CellRow], fitted: bool) -> Option<Metrics> {
+    let (m, pp): (Vec<f64>, Vec<f64>) = cells
+        .iter()
+        .filter(|c| c.fitted == fitted)
+        .filter_map(|c| c.model.map(|m| (m, c.cell.energy)))
+        .unzip();
+    (!m.is_empty()).then(|| metrics(&m, &pp))
 }
 
 /// Every cell of the grid at `(p, d)` and the final fidelity, in parallel, in grid order.
@@ -787,12 +796,75 @@ pub fn run(
     t_start: Instant,
 ) -> Result<CalibrationReport, Error> {
     let all_mask = heldout::all_mask(table);
-    let mk = |mask: &[bool], fid: Fidelity| {
-        Objective::new(template.clone(), table, mask, fid, cfg.constraints.clone())
-    };
-    // Timing of one sweep (one thread).
-    let obj_all = mk(&all_mask, cfg.search_fidelity)?;
+    let obj_all = Objective::new(
+        template.clone(),
+        table,
+        &all_mask,
+        cfg.search_fidelity,
+        cfg.constraints.clone(),
+    )?;
     let screen_all = obj_all.with_fidelity(cfg.fit.screen_fidelity);
+    let timings = time_one_sweep(&template, &obj_all, &screen_all)?;
+    let all_cells = Analysis {
+        obj: &obj_all,
+        screen: &screen_all,
+        table,
+        cfg,
+    };
+    let baseline = analyse(
+        "baseline",
+        "the bundled scenarios' guessed values (time scale fitted on all cells)",
+        &all_cells,
+        baseline_fit(&template, &obj_all, table),
+        false,
+    )?;
+    let heldout = if cfg.heldout {
+        Some(heldout_fit(cfg, table, &template, progress)?)
+    } else {
+        None
+    };
+    let all = if cfg.all_cells {
+        let space = SearchSpace::full(&obj_all);
+        let f = fit::fit(&obj_all, &space, &cfg.fit, progress)?;
+        Some(analyse(
+            "all",
+            &format!("fit on all {} cells", table.cells.len()),
+            &all_cells,
+            f,
+            true,
+        )?)
+    } else {
+        None
+    };
+    let (sweep_seconds, screen_sweep_seconds, full_cell_seconds) = timings;
+    Ok(CalibrationReport {
+        template,
+        config: cfg.clone(),
+        baseline,
+        heldout,
+        all,
+        samples_per_cell: LineQuadrature::new(
+            (obj_all.template.raster.side / obj_all.template.raster.step).round() as usize,
+            obj_all.template.raster.step,
+            &cfg.search_fidelity,
+        )
+        .map(|q| q.samples_per_cell())
+        .unwrap_or(0),
+        sweep_seconds,
+        screen_sweep_seconds,
+        full_cell_seconds,
+        threads: rayon::current_num_threads(),
+        seconds: t_start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Wall times (s, one thread) of one objective evaluation over every cell at the search and at
+/// the screening fidelity, and of one cell on the full raster (`None` when it fails).
+fn time_one_sweep(
+    template: &Template,
+    obj_all: &Objective,
+    screen_all: &Objective,
+) -> Result<(f64, f64, Option<f64>), Error> {
     let d0 = template.default_discrete;
     let p0 = template.defaults;
     let t0 = Instant::now();
@@ -816,15 +888,23 @@ pub fn run(
         .is_ok()
     };
     let full_cell_seconds = full_one.then(|| t0.elapsed().as_secs_f64());
-    // Baseline: the bundled scenarios' values, accounting as written there.
-    let base_acc = template.accounting;
-    let base_score = obj_all.evaluate(&p0, &d0, base_acc);
-    let base_fit = FitResult {
+    Ok((sweep_seconds, screen_sweep_seconds, full_cell_seconds))
+}
+
+/// The baseline "fit": the bundled scenarios' values and accounting as written there, scored on
+/// every cell.
+fn baseline_fit(template: &Template, obj_all: &Objective, table: &PaperTable) -> FitResult {
+    let (d0, p0, base_acc) = (
+        template.default_discrete,
+        template.defaults,
+        template.accounting,
+    );
+    FitResult {
         best: Candidate {
             discrete: d0,
             accounting: base_acc,
             params: p0,
-            score: base_score,
+            score: obj_all.evaluate(&p0, &d0, base_acc),
         },
         per_accounting: Vec::new(),
         free: Vec::new(),
@@ -833,72 +913,38 @@ pub fn run(
         sweep_evaluations: 1,
         cell_evaluations: table.cells.len(),
         seconds: 0.0,
-    };
-    let all_cells = Analysis {
-        obj: &obj_all,
-        screen: &screen_all,
+    }
+}
+
+/// The held-out fit: searched on the 3RRR and 4RRR columns, the (P)RRR+2RRR columns predicted.
+fn heldout_fit(
+    cfg: &CalibrationConfig,
+    table: &PaperTable,
+    template: &Template,
+    progress: &dyn Progress,
+) -> Result<FitReport, Error> {
+    let mask = heldout::heldout_fit_mask(table);
+    let obj = Objective::new(
+        template.clone(),
+        table,
+        &mask,
+        cfg.search_fidelity,
+        cfg.constraints.clone(),
+    )?;
+    let space = SearchSpace::full(&obj);
+    let f = fit::fit(&obj, &space, &cfg.fit, progress)?;
+    let screen = obj.with_fidelity(cfg.fit.screen_fidelity);
+    let an = Analysis {
+        obj: &obj,
+        screen: &screen,
         table,
         cfg,
     };
-    let baseline = analyse(
-        "baseline",
-        "the bundled scenarios' guessed values (time scale fitted on all cells)",
-        &all_cells,
-        base_fit,
-        false,
-    )?;
-    let heldout = if cfg.heldout {
-        let mask = heldout::heldout_fit_mask(table);
-        let obj = mk(&mask, cfg.search_fidelity)?;
-        let space = SearchSpace::full(&obj);
-        let f = fit::fit(&obj, &space, &cfg.fit, progress)?;
-        let screen = obj.with_fidelity(cfg.fit.screen_fidelity);
-        let an = Analysis {
-            obj: &obj,
-            screen: &screen,
-            table,
-            cfg,
-        };
-        Some(analyse(
-            "heldout",
-            "fit on the 3RRR and 4RRR columns, (P)RRR+2RRR columns predicted",
-            &an,
-            f,
-            true,
-        )?)
-    } else {
-        None
-    };
-    let all = if cfg.all_cells {
-        let space = SearchSpace::full(&obj_all);
-        let f = fit::fit(&obj_all, &space, &cfg.fit, progress)?;
-        Some(analyse(
-            "all",
-            &format!("fit on all {} cells", table.cells.len()),
-            &all_cells,
-            f,
-            true,
-        )?)
-    } else {
-        None
-    };
-    Ok(CalibrationReport {
-        template,
-        config: cfg.clone(),
-        baseline,
-        heldout,
-        all,
-        samples_per_cell: LineQuadrature::new(
-            (obj_all.template.raster.side / obj_all.template.raster.step).round() as usize,
-            obj_all.template.raster.step,
-            &cfg.search_fidelity,
-        )
-        .map(|q| q.samples_per_cell())
-        .unwrap_or(0),
-        sweep_seconds,
-        screen_sweep_seconds,
-        full_cell_seconds,
-        threads: rayon::current_num_threads(),
-        seconds: t_start.elapsed().as_secs_f64(),
-    })
+    analyse(
+        "heldout",
+        "fit on the 3RRR and 4RRR columns, (P)RRR+2RRR columns predicted",
+        &an,
+        f,
+        true,
+    )
 }
