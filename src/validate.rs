@@ -716,6 +716,15 @@ fn assemble(
         report
             .sections
             .push(pkm_report::benchmarks::benchmarks_section(&raw.benchmarks));
+    } else {
+        // Said, not silently left out: the references sit beside the bundled paper table only.
+        let mut s = Section::new("Engine certification on public benchmarks");
+        s.text(format!(
+            "Not run: the benchmark references (`andrews_reference.csv`, \
+             `four_bar_reference.csv`) are not beside the paper table `{}`.",
+            suite.paper_source
+        ));
+        report.sections.push(s);
     }
     report.sections.push(sections::paper_section(
         &paper.comparison,
