@@ -74,6 +74,28 @@ pub struct ValidateOptions {
     pub study: Option<PathBuf>,
 }
 
+impl ValidateOptions {
+    /// Options to validate `scenarios` against `paper_table` and write the report into `out`:
+    /// no fitted machines, no design study, the light optimum search, [`Limits::DEFAULT`].
+    #[must_use]
+    pub fn new(
+        scenarios: Vec<PathBuf>,
+        out: impl Into<PathBuf>,
+        paper_table: impl Into<PathBuf>,
+    ) -> Self {
+        ValidateOptions {
+            scenarios,
+            out: out.into(),
+            paper_table: paper_table.into(),
+            fitted: Vec::new(),
+            full: false,
+            write: true,
+            limits: Limits::DEFAULT,
+            study: None,
+        }
+    }
+}
+
 /// The outcome of a validation run.
 #[derive(Clone, Debug)]
 pub struct Validation {

@@ -32,16 +32,11 @@ fn number(v: &str, what: &str) -> f64 {
 fn energy_maps_and_profiles_are_long_with_units() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("r");
-    let opts = ValidateOptions {
-        scenarios: vec![root().join("tests/data/small.toml")],
-        out: out.clone(),
-        paper_table: root().join("data/paper_table2.csv"),
-        fitted: Vec::new(),
-        full: false,
-        write: true,
-        limits: Default::default(),
-        study: None,
-    };
+    let opts = ValidateOptions::new(
+        vec![root().join("tests/data/small.toml")],
+        &out,
+        root().join("data/paper_table2.csv"),
+    );
     validate(&opts, &Silent).unwrap();
     // energy_vs_y.csv: one row per (φ, line), φ in degrees, y in m, energy in J.
     let (head, rows) = read(&out.join("small/energy_vs_y.csv"));

@@ -52,16 +52,7 @@ paper_table = "{}"
 
 /// `pkm_harness::validate` on one front design's scenario file, as a verdict line.
 fn validate_front(scenario: &Path, paper_table: &Path, out: &Path) -> String {
-    let opts = pkm_harness::ValidateOptions {
-        scenarios: vec![scenario.to_path_buf()],
-        out: out.to_path_buf(),
-        paper_table: paper_table.to_path_buf(),
-        fitted: Vec::new(),
-        full: false,
-        write: true,
-        limits: Default::default(),
-        study: None,
-    };
+    let opts = pkm_harness::ValidateOptions::new(vec![scenario.to_path_buf()], out, paper_table);
     match pkm_harness::validate(&opts, &pkm_harness::report::Silent) {
         Ok(v) => format!("{} checks, passed: {}", v.report.checks().len(), v.passed()),
         Err(e) => format!("error: {e}"),

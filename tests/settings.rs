@@ -178,17 +178,15 @@ fn validate_passes_at_default_settings_on_a_5rrr() {
 /// `validate` on the `tests/data` scenarios `names` passes, with torque checks for every one.
 fn validate_passes_on(names: &[&str]) {
     let opts = ValidateOptions {
-        scenarios: names
-            .iter()
-            .map(|s| root().join("tests/data").join(format!("{s}.toml")))
-            .collect(),
-        out: Path::new("unused").to_path_buf(),
-        paper_table: root().join("data/paper_table2.csv"),
-        fitted: Vec::new(),
-        full: false,
         write: false,
-        limits: Default::default(),
-        study: None,
+        ..ValidateOptions::new(
+            names
+                .iter()
+                .map(|s| root().join("tests/data").join(format!("{s}.toml")))
+                .collect(),
+            "unused",
+            root().join("data/paper_table2.csv"),
+        )
     };
     let v = validate(&opts, &Silent).expect("validate runs");
     let checks = v.report.checks();

@@ -21,19 +21,14 @@ fn data(name: &str) -> PathBuf {
 }
 
 fn opts(scenarios: &[&str], out: &Path) -> ValidateOptions {
-    ValidateOptions {
-        scenarios: scenarios
+    ValidateOptions::new(
+        scenarios
             .iter()
             .map(|s| data(&format!("{s}.toml")))
             .collect(),
-        out: out.to_path_buf(),
-        paper_table: root().join("data/paper_table2.csv"),
-        fitted: Vec::new(),
-        full: false,
-        write: true,
-        limits: Default::default(),
-        study: None,
-    }
+        out,
+        root().join("data/paper_table2.csv"),
+    )
 }
 
 /// Every file under `dir`, relative path → bytes, sorted.

@@ -66,16 +66,7 @@ struct MergeArgs {
 /// The full validation of one front design (`pkm_harness::validate` on its scenario file, its
 /// report written into `out`), as a one-line verdict.
 fn validate_front_design(scenario: &Path, paper_table: &Path, out: &Path) -> String {
-    let opts = pkm_harness::ValidateOptions {
-        scenarios: vec![scenario.to_path_buf()],
-        out: out.to_path_buf(),
-        paper_table: paper_table.to_path_buf(),
-        fitted: Vec::new(),
-        full: false,
-        write: true,
-        limits: Default::default(),
-        study: None,
-    };
+    let opts = pkm_harness::ValidateOptions::new(vec![scenario.to_path_buf()], out, paper_table);
     match pkm_harness::validate(&opts, &pkm_harness::report::Silent) {
         Ok(v) => {
             let checks = v.report.checks();

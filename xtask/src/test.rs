@@ -70,24 +70,27 @@ fn prepare_venv(python: &str, venv: &Path, keep: bool) -> Result<PathBuf> {
             bail!("{python} -m venv {}: failed", venv.display());
         }
     }
-    let pip = |args: &[&str]| -> Result<bool> {
-        status(
-            &format!("pip install {}", args.join(" ")),
-            Command::new(&py)
-                .args([
-                    "-m",
-                    "pip",
-                    "install",
-                    "--quiet",
-                    "--disable-pip-version-check",
-                ])
-                .args(args),
-        )
-    };
-    if !pip(&TEST_PACKAGES)? {
+    if !pip_install(&py, &TEST_PACKAGES, &TEST_PACKAGES.join(" "))? {
         bail!("pip install {}: failed", TEST_PACKAGES.join(" "));
     }
     Ok(py)
+}
+
+/// `python -m pip install --quiet <args>` in the venv's interpreter `py`, announced as
+/// `pip install <what>`; whether it succeeded.
+fn pip_install(py: &Path, args: &[&str], what: &str) -> Result<bool> {
+    status(
+        &format!("pip install {what}"),
+        Command::new(py)
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ])
+            .args(args),
+    )
 }
 
 /// Runs the Rust tests, then the Python package's build, install and tests.
@@ -103,17 +106,10 @@ pub fn run(a: Args) -> Result<Outcome> {
     let py = prepare_venv(&a.python, Path::new(VENV), a.keep_venv)?;
     // The user's install path: pip builds the wheel with maturin (fetched into an isolated
     // build environment) in the workspace's target folder, so the Rust is compiled once.
-    let installed = status(
-        "pip install ./python",
-        Command::new(&py)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-            ])
-            .args(["--force-reinstall", "--no-deps", "./python"]),
+    let installed = pip_install(
+        &py,
+        &["--force-reinstall", "--no-deps", "./python"],
+        "./python",
     )?;
     if !installed {
         bail!("pip install ./python: failed");

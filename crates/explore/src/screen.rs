@@ -135,30 +135,26 @@ fn verdict(space: &Space, s: Screened) -> Outcome {
     Outcome::Feasible(s)
 }
 
+/// The outcome of a design the shortcut could not screen: infeasible for `e`'s reason.
+fn unscreened(e: Error) -> Outcome {
+    let (code, reason) = classify(e);
+    Outcome::Infeasible {
+        code,
+        reason,
+        screened: None,
+    }
+}
+
 /// Screens scenario `sc` by the space's shortcut.
 pub fn screen(space: &Space, sc: &Scenario) -> Outcome {
     let full = match sc.trajectory.build() {
         Ok(t) => t,
-        Err(e) => {
-            let (code, reason) = classify(e);
-            return Outcome::Infeasible {
-                code,
-                reason,
-                screened: None,
-            };
-        }
+        Err(e) => return unscreened(e),
     };
     let m = &sc.mechanism;
     let poses = match check_poses(m, &full.segments) {
         Ok(p) => p,
-        Err(e) => {
-            let (code, reason) = classify(e);
-            return Outcome::Infeasible {
-                code,
-                reason,
-                screened: None,
-            };
-        }
+        Err(e) => return unscreened(e),
     };
     let plan = shortcut_plan(&full.segments, RASTER_PERIOD, space.screening.groups);
     match run_plan(m, &plan, full.profile, space.screening.dt) {
@@ -167,14 +163,7 @@ pub fn screen(space: &Space, sc: &Scenario) -> Outcome {
             s.min_parallel_measure = s.min_parallel_measure.min(poses.1);
             verdict(space, s)
         }
-        Err(e) => {
-            let (code, reason) = classify(e);
-            Outcome::Infeasible {
-                code,
-                reason,
-                screened: None,
-            }
-        }
+        Err(e) => unscreened(e),
     }
 }
 

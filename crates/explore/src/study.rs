@@ -34,6 +34,46 @@ impl ShortcutError {
     pub fn energy_rel(&self) -> f64 {
         (self.shortcut - self.full).abs() / self.full.abs()
     }
+
+    /// Relative error of the smallest parallel measure, `|μ_shortcut − μ_full| / |μ_full|`.
+    pub fn parallel_rel(&self) -> f64 {
+        (self.parallel.0 - self.parallel.1).abs() / self.parallel.1.abs()
+    }
+
+    /// Relative error of the smallest leg measure, `|μ_shortcut − μ_full| / |μ_full|`.
+    pub fn leg_rel(&self) -> f64 {
+        (self.leg.0 - self.leg.1).abs() / self.leg.1.abs()
+    }
+}
+
+/// The shortcut's errors over the measured designs (each relative, see [`ShortcutError`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShortcutSummary {
+    /// Largest energy error.
+    pub max_energy: f64,
+    /// Mean energy error.
+    pub mean_energy: f64,
+    /// Largest error of the smallest parallel measure.
+    pub max_parallel: f64,
+    /// Largest error of the smallest leg measure.
+    pub max_leg: f64,
+}
+
+impl ShortcutSummary {
+    /// The summary of `errors`; `None` when no design was measured.
+    pub fn of(errors: &[ShortcutError]) -> Option<Self> {
+        if errors.is_empty() {
+            return None;
+        }
+        let max = |f: fn(&ShortcutError) -> f64| errors.iter().map(f).fold(0.0, f64::max);
+        Some(ShortcutSummary {
+            max_energy: max(ShortcutError::energy_rel),
+            mean_energy: errors.iter().map(ShortcutError::energy_rel).sum::<f64>()
+                / errors.len() as f64,
+            max_parallel: max(ShortcutError::parallel_rel),
+            max_leg: max(ShortcutError::leg_rel),
+        })
+    }
 }
 
 /// Where a reference machine stands against the study's feasible designs.

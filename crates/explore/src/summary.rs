@@ -3,7 +3,7 @@
 
 use crate::screen::Outcome;
 use crate::space::Space;
-use crate::study::Study;
+use crate::study::{ShortcutSummary, Study};
 use pkm_model::error::Error;
 use plotters::prelude::*;
 
@@ -156,24 +156,12 @@ fn shortcut_section(space: &Space, st: &Study) -> String {
         space.scenario.trajectory.dt(),
         st.shortcut.len()
     );
-    if st.shortcut.is_empty() {
+    let Some(e) = ShortcutSummary::of(&st.shortcut) else {
         return s + "no design measured.\n";
-    }
-    let n = st.shortcut.len() as f64;
-    let max_rel = st
-        .shortcut
-        .iter()
-        .map(|e| e.energy_rel())
-        .fold(0.0, f64::max);
-    let mean_rel = st.shortcut.iter().map(|e| e.energy_rel()).sum::<f64>() / n;
-    let par =
-        |e: &crate::study::ShortcutError| (e.parallel.0 - e.parallel.1).abs() / e.parallel.1.abs();
-    let max_par = st.shortcut.iter().map(par).fold(0.0, f64::max);
-    let leg = |e: &crate::study::ShortcutError| (e.leg.0 - e.leg.1).abs() / e.leg.1.abs();
-    let max_leg = st.shortcut.iter().map(leg).fold(0.0, f64::max);
+    };
     s += &format!(
         "| quantity | max relative error | mean |\n|---|---|---|\n| energy | {} | {} |\n| min parallel measure | {} | |\n| min leg measure | {} | |\n\n",
-        sig(max_rel), sig(mean_rel), sig(max_par), sig(max_leg)
+        sig(e.max_energy), sig(e.mean_energy), sig(e.max_parallel), sig(e.max_leg)
     );
     s += "| design | shortcut energy (J) | full-path energy (J) | relative error |\n|---|---|---|---|\n";
     for e in &st.shortcut {

@@ -7,7 +7,7 @@
 use crate::markdown::{num, table};
 use crate::Section;
 use pkm_explore::screen::{Outcome, Screened};
-use pkm_explore::study::{Standing, Study};
+use pkm_explore::study::{ShortcutSummary, Standing, Study};
 use pkm_explore::Space;
 use pkm_model::error::Error;
 
@@ -161,22 +161,14 @@ fn shortcut_text(space: &Space, st: &Study) -> String {
         space.scenario.trajectory.dt(),
         st.shortcut.len()
     );
-    if st.shortcut.is_empty() {
+    let Some(e) = ShortcutSummary::of(&st.shortcut) else {
         return s + "no design measured.";
-    }
-    let rel: Vec<f64> = st.shortcut.iter().map(|e| e.energy_rel()).collect();
-    let max = rel.iter().cloned().fold(0.0, f64::max);
-    let mean = rel.iter().sum::<f64>() / rel.len() as f64;
-    let par = st
-        .shortcut
-        .iter()
-        .map(|e| (e.parallel.0 - e.parallel.1).abs() / e.parallel.1.abs())
-        .fold(0.0, f64::max);
+    };
     s += &format!(
         "energy error at most {} (mean {}), worst parallel measure within {} (relative).",
-        num(max),
-        num(mean),
-        num(par)
+        num(e.max_energy),
+        num(e.mean_energy),
+        num(e.max_parallel)
     );
     s
 }
