@@ -91,6 +91,22 @@ pub enum Error {
         /// Trajectory sample, when known.
         at: Option<At>,
     },
+    /// A slider coordinate outside its stroke.
+    #[error("leg {leg} ({kind}): slider at {value:.6} m outside its stroke [{min:.6}, {max:.6}] m{}", MaybeAt(*at))]
+    Stroke {
+        /// Leg index (0-based).
+        leg: usize,
+        /// The leg's joint string.
+        kind: &'static str,
+        /// The slider coordinate the motion asks for (m).
+        value: f64,
+        /// Smallest admissible value (m).
+        min: f64,
+        /// Largest admissible value (m).
+        max: f64,
+        /// Trajectory sample, when known.
+        at: Option<At>,
+    },
     /// A singular configuration: the Jacobian of eq. (11) cannot be inverted.
     #[error("{kind} singularity{}{}: measure {measure:.3e} below threshold {threshold:.3e}", leg.map(|l| format!(" of leg {l}")).unwrap_or_default(), MaybeAt(*at))]
     Singular {
@@ -180,7 +196,9 @@ impl Error {
     /// Attaches a trajectory sample to a kinematic or singularity error (other errors pass).
     pub fn at(mut self, sample: At) -> Self {
         match &mut self {
-            Error::Unreachable { at, .. } | Error::Singular { at, .. } => *at = Some(sample),
+            Error::Unreachable { at, .. }
+            | Error::Singular { at, .. }
+            | Error::Stroke { at, .. } => *at = Some(sample),
             _ => {}
         }
         self

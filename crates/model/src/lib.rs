@@ -12,6 +12,7 @@
 //! functions take plain data and return plain data.
 
 pub mod batch;
+pub mod chain;
 pub mod data;
 pub mod drives;
 pub mod dynamics;

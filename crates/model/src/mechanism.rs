@@ -1,7 +1,8 @@
-//! The immutable model of a planar parallel manipulator with `n ≥ 2` RRR legs.
+//! The immutable model of a planar parallel manipulator with `n ≥ 2` legs.
 //!
-//! Every leg `i` is a chain *base revolute A_i → proximal link (l1) → elbow revolute M_i → distal
-//! link (l2) → platform revolute B_i*. The base revolute may sit on a linear guide (the paper's
+//! Every leg `i` is a chain of three joints from the base to the platform ([`LegKind`]: RRR,
+//! PRR, RPR or RRP). The paper's leg is RRR: *base revolute A_i → proximal link (l1) → elbow
+//! revolute M_i → distal link (l2) → platform revolute B_i*. The base revolute may sit on a linear guide (the paper's
 //! (P)RRR leg, Fig. 3): then `A_i = A_i⁰ + δ_i u_i` with unit direction `u_i` and offset `δ_i`
 //! held fixed during the motion (the paper's *off-line* case).
 //!
@@ -88,11 +89,103 @@ pub struct Guide {
     pub actuated: bool,
 }
 
-/// One RRR leg.
+/// The type of one joint of a leg's chain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Joint {
+    /// Revolute (R): one rotation about an axis normal to the plane; its coordinate is an angle
+    /// (rad) and its actuator effort a torque (N·m).
+    Revolute,
+    /// Prismatic (P): one translation along a direction; its coordinate is a length (m) and its
+    /// actuator effort a force (N).
+    Prismatic,
+}
+
+/// The joint sequence of a leg, from the base to the platform.
 ///
-/// Built with [`Leg::new`] and its builder methods ([`Leg::branch`], [`Leg::actuated`],
-/// [`Leg::guide`]); its values are checked when the leg joins a [`Mechanism`] (see
-/// [`Mechanism::new`]).
+/// Each kind fixes what the leg's two moving bodies ([`Leg::proximal`], [`Leg::distal`]) and
+/// its joint coordinates `q = (q₁, q₂, q₃)` are (lengths in m, angles in rad):
+///
+/// | kind | body 1 (`proximal`) | body 2 (`distal`) | `q₁` | `q₂` | `q₃` |
+/// |---|---|---|---|---|---|
+/// | RRR | link `A→M`, length `l1` | link `M→B`, length `l2` | `θ` | `β − θ` | `φ − β` |
+/// | PRR | carriage on the base rail through `A⁰` | link `A→B`, length `l` | `s` (carriage along the rail) | `β` | `φ − β` |
+/// | RPR | cylinder turning about `A` | rod ending at `B` | `θ` (of `A→B`) | `ρ = |AB|` | `φ − θ` |
+/// | RRP | link `A→M`, length `l1` | block at `M` on the platform's rail through `B̄` | `θ` | `φ − θ` | `s` (`M = B + s·R(φ)v̄`) |
+///
+/// For every body the centre of mass ([`Link::com`]) is measured from its proximal end along its
+/// axis: the carriage's and block's from their joint along the rail, the rod's from its end
+/// `ρ_rod = `[`Link::length`] before `B`. The carriage translates only; the block turns with
+/// the platform.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LegKind {
+    /// Revolute–revolute–revolute (the paper's legs).
+    Rrr,
+    /// A slider on a base rail, then two revolutes (3PRR).
+    Prr,
+    /// A base revolute, a telescopic prismatic leg, a platform revolute (3RPR).
+    Rpr,
+    /// Two revolutes, then a block sliding on a rail fixed in the platform.
+    Rrp,
+}
+
+impl LegKind {
+    /// Every kind, in the order of the table above.
+    pub const ALL: [LegKind; 4] = [LegKind::Rrr, LegKind::Prr, LegKind::Rpr, LegKind::Rrp];
+
+    /// The three joints from the base to the platform.
+    pub fn joints(self) -> [Joint; 3] {
+        use Joint::{Prismatic as P, Revolute as R};
+        match self {
+            LegKind::Rrr => [R, R, R],
+            LegKind::Prr => [P, R, R],
+            LegKind::Rpr => [R, P, R],
+            LegKind::Rrp => [R, R, P],
+        }
+    }
+
+    /// Index (0-based) of the prismatic joint, `None` for RRR.
+    pub fn prismatic_joint(self) -> Option<usize> {
+        self.joints().iter().position(|j| *j == Joint::Prismatic)
+    }
+
+    /// The kind's joint string, `"RRR"`, `"PRR"`, `"RPR"` or `"RRP"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            LegKind::Rrr => "RRR",
+            LegKind::Prr => "PRR",
+            LegKind::Rpr => "RPR",
+            LegKind::Rrp => "RRP",
+        }
+    }
+
+    /// The kind named by a joint string (case-sensitive, as [`LegKind::name`] writes it).
+    pub fn parse(s: &str) -> Option<Self> {
+        LegKind::ALL.into_iter().find(|k| k.name() == s)
+    }
+
+    /// Whether the kind has two working modes (eq. 5's `±`): RPR has one.
+    pub fn has_two_modes(self) -> bool {
+        self != LegKind::Rpr
+    }
+}
+
+/// The prismatic joint of a PRR, RPR or RRP leg: its direction and its stroke.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Slider {
+    /// Unit direction of the slide. PRR: in the base frame, the rail through [`Leg::base`];
+    /// RRP: in the platform frame, the rail through [`Leg::attach`]; RPR: unused (the slide runs
+    /// along the leg, `A → B`).
+    pub direction: Vector2<f64>,
+    /// Smallest and largest admissible slider coordinate (m): `s` for PRR and RRP, the length
+    /// `ρ = |AB|` for RPR. A motion that leaves the stroke is an error naming the leg and sample.
+    pub stroke: (f64, f64),
+}
+
+/// One leg: a chain of three joints ([`LegKind`]) from the base to the platform.
+///
+/// Built with [`Leg::new`] (an RRR leg) and its builder methods ([`Leg::branch`],
+/// [`Leg::actuated`], [`Leg::guide`], [`Leg::kind`], [`Leg::actuated_joint`]); its values are
+/// checked when the leg joins a [`Mechanism`] (see [`Mechanism::new`]).
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
 pub struct Leg {
@@ -107,10 +200,17 @@ pub struct Leg {
     pub distal: Link,
     /// Working mode of the leg (eq. 5's sign).
     pub branch: Branch,
-    /// Whether the base revolute is actuated.
+    /// Whether the leg has an actuator (on joint [`Leg::actuated_joint`]).
     pub actuated: bool,
-    /// Optional linear guide under the base revolute.
+    /// Optional linear guide under the base revolute (RRR legs only: the paper's (P)RRR).
     pub guide: Option<Guide>,
+    /// The joint sequence; [`LegKind::Rrr`] unless built with [`Leg::kind`].
+    pub kind: LegKind,
+    /// The prismatic joint's direction and stroke: `Some` exactly when `kind` has a P.
+    pub slider: Option<Slider>,
+    /// Which joint (0-based, from the base) carries the actuator when [`Leg::actuated`]; `0`,
+    /// the base joint, unless built with [`Leg::actuated_joint`].
+    pub actuated_joint: usize,
 }
 
 impl Leg {
@@ -127,7 +227,37 @@ impl Leg {
             branch: Branch::Positive,
             actuated: true,
             guide: None,
+            kind: LegKind::Rrr,
+            slider: None,
+            actuated_joint: 0,
         }
+    }
+
+    /// The leg as a chain of kind `kind` with prismatic joint `slider` (`None` for RRR).
+    #[must_use]
+    pub fn kind(mut self, kind: LegKind, slider: Option<Slider>) -> Self {
+        self.kind = kind;
+        self.slider = slider;
+        self
+    }
+
+    /// The leg with its actuator on joint `joint` (0-based from the base).
+    #[must_use]
+    pub fn actuated_joint(mut self, joint: usize) -> Self {
+        self.actuated_joint = joint;
+        self
+    }
+
+    /// Whether this is an RRR leg actuated at its base revolute: the paper's leg, which the
+    /// fast paths ([`crate::kinematics`], [`crate::dynamics`], [`crate::batch`]) handle.
+    pub fn is_base_actuated_rrr(&self) -> bool {
+        self.kind == LegKind::Rrr && (!self.actuated || self.actuated_joint == 0)
+    }
+
+    /// The type of the actuated joint, `None` for a passive leg.
+    pub fn actuator_joint_type(&self) -> Option<Joint> {
+        self.actuated
+            .then(|| self.kind.joints()[self.actuated_joint.min(2)])
     }
 
     /// The leg in working mode `branch` (eq. 5's sign).
@@ -180,7 +310,7 @@ pub struct Platform {
 pub struct Mechanism {
     /// Human-readable name (the scenario's `name`).
     pub name: String,
-    /// The legs, in order; actuator `i` is leg `i`'s base revolute.
+    /// The legs, in order; actuator `i` is leg `i`'s actuated joint.
     pub legs: Vec<Leg>,
     /// The moving platform.
     pub platform: Platform,
@@ -212,6 +342,69 @@ fn check_link(prefix: &str, link: &Link) -> Result<(), Error> {
     check_positive(format!("{prefix}.mass"), link.mass)?;
     check_positive(format!("{prefix}.inertia"), link.inertia)?;
     check_finite(format!("{prefix}.com"), link.com)
+}
+
+/// Checks a leg's chain: a slider exactly when its kind has a P, with a unit direction and an
+/// ordered finite stroke (positive for RPR, whose coordinate is a length); the actuated joint
+/// one of the three; a guide only under an RRR leg.
+fn check_chain(p: &str, leg: &Leg) -> Result<(), Error> {
+    let kind = leg.kind.name();
+    match (&leg.slider, leg.kind.prismatic_joint()) {
+        (None, Some(_)) => {
+            return Err(Error::model(
+                format!("{p}.slider"),
+                format!("a {kind} leg needs its prismatic joint's direction and stroke"),
+            ))
+        }
+        (Some(_), None) => {
+            return Err(Error::model(
+                format!("{p}.slider"),
+                format!("an {kind} leg has no prismatic joint"),
+            ))
+        }
+        (Some(sl), Some(_)) => check_slider(p, leg.kind, sl)?,
+        (None, None) => {}
+    }
+    if leg.actuated_joint > 2 {
+        return Err(Error::model(
+            format!("{p}.actuated_joint"),
+            format!(
+                "must be 0, 1 or 2 (a leg has three joints), got {}",
+                leg.actuated_joint
+            ),
+        ));
+    }
+    if leg.guide.is_some() && leg.kind != LegKind::Rrr {
+        return Err(Error::model(
+            format!("{p}.guide"),
+            format!("a guide sits under an RRR leg's base revolute, not under a {kind} leg"),
+        ));
+    }
+    Ok(())
+}
+
+fn check_slider(p: &str, kind: LegKind, sl: &Slider) -> Result<(), Error> {
+    let n = sl.direction.norm();
+    if kind != LegKind::Rpr && (!n.is_finite() || (n - 1.0).abs() > 1e-9) {
+        return Err(Error::model(
+            format!("{p}.slider.direction"),
+            format!("must be a unit vector, has length {n}"),
+        ));
+    }
+    let (lo, hi) = sl.stroke;
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(Error::model(
+            format!("{p}.slider.stroke"),
+            format!("must be finite with min < max, got [{lo}, {hi}] m"),
+        ));
+    }
+    if kind == LegKind::Rpr && lo <= 0.0 {
+        return Err(Error::model(
+            format!("{p}.slider.stroke"),
+            format!("an RPR leg's length must stay positive, got a minimum of {lo} m"),
+        ));
+    }
+    Ok(())
 }
 
 impl Mechanism {
@@ -261,12 +454,13 @@ impl Mechanism {
                 }
                 check_finite(format!("{p}.guide.offset"), g.offset)?;
             }
+            check_chain(&p, leg)?;
         }
         let actuated = self.legs.iter().filter(|l| l.actuated).count();
         if actuated < 3 {
             return Err(Error::model(
                 "legs[].actuated",
-                format!("a planar platform needs at least 3 actuated base joints, got {actuated}"),
+                format!("a planar platform needs at least 3 actuated joints, got {actuated}"),
             ));
         }
         check_positive("platform.mass".into(), self.platform.mass)?;
@@ -278,6 +472,12 @@ impl Mechanism {
             return Err(Error::model("gravity", "must be finite"));
         }
         Ok(())
+    }
+
+    /// Whether every leg is an RRR leg actuated at its base (guides allowed): the paper's
+    /// family, which the fast paths handle; any other mechanism takes [`crate::chain`].
+    pub fn is_base_actuated_rrr(&self) -> bool {
+        self.legs.iter().all(Leg::is_base_actuated_rrr)
     }
 
     /// Number of legs `n`.
