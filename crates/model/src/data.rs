@@ -108,6 +108,20 @@ pub struct Data {
     pub rotation_phi: f64,
     /// `1 /` [`Mechanism::length_scale`] of the model this workspace was made for.
     pub inv_length_scale: f64,
+    /// Per-leg state of the general path ([`crate::chain`]), for legs of any kind; the fast
+    /// RRR path leaves it untouched.
+    pub chain: Vec<ChainLeg>,
+}
+
+/// One leg's state on the general path ([`crate::chain`]) at one sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ChainLeg {
+    /// Positions: joint coordinates, joints and bodies.
+    pub pose: crate::chain::LegPose,
+    /// Joint rates `q̇` (rad/s or m/s, as [`crate::mechanism::LegKind`]'s table).
+    pub qd: [f64; 3],
+    /// Joint accelerations `q̈` (rad/s² or m/s²).
+    pub qdd: [f64; 3],
 }
 
 impl Data {
@@ -127,6 +141,7 @@ impl Data {
             rotation: (1.0, 0.0),
             rotation_phi: 0.0,
             inv_length_scale: 1.0 / model.length_scale(),
+            chain: vec![ChainLeg::default(); n],
         }
     }
 

@@ -10,8 +10,12 @@ use crate::error::Error;
 use crate::mechanism::{Leg, LegKind};
 use nalgebra::{Vector2, Vector3};
 
+pub mod dynamics;
+pub mod guide;
 pub mod position;
 
+pub use dynamics::{inverse_dynamics, trajectory_energy};
+pub use guide::{GuideMotion, GuideProfile};
 pub use position::{leg_forward, leg_pose, leg_pose_from, poses};
 
 /// A rigid body's placement in the base frame.
