@@ -19,8 +19,8 @@ fn held(m: &Mechanism) -> Vec<GuideMotion> {
         .collect()
 }
 
-/// Per sample: efforts and guide forces relative to the largest of the sample, energies
-/// relative to their own size, all ≤ 1e-10.
+/// Per sample, gravity on: efforts and guide forces relative to the largest of the sample,
+/// energies relative to their own size, singularity measures, all ≤ 1e-10.
 #[test]
 fn general_path_matches_the_fast_path_per_sample() {
     let mut worst: f64 = 0.0;
@@ -28,6 +28,10 @@ fn general_path_matches_the_fast_path_per_sample() {
         let m = with_gravity(base, 9.81);
         let (mut fast, mut gen) = (Data::new(&m), Data::new(&m));
         let guides = held(&m);
+        // Unequal weights: the 4RRR's split is the weighted minimum norm on both paths.
+        let weights: Vec<f64> = (1..=m.n_legs()).map(|k| k as f64).collect();
+        dynamics::set_weights(&mut fast, &weights).unwrap();
+        dynamics::set_weights(&mut gen, &weights).unwrap();
         let mut rng = Rng::new(17 + k as u64);
         check_samples(&m.name, 200, 5000, || {
             let mo = random_motion(&mut rng);

@@ -26,7 +26,9 @@ pub struct LegState {
     pub sin_bt: f64,
     /// `cos(β_i − θ_i)`.
     pub cos_bt: f64,
-    /// Row of the inverse Jacobian: `θ̇_i = j_theta · (ẋ, ẏ, φ̇)` (eq. 11: row `i` of `B⁻¹A`).
+    /// Row of the inverse Jacobian: `θ̇_i = j_theta · (ẋ, ẏ, φ̇)` (eq. 11: row `i` of `B⁻¹A`). On
+    /// the general path ([`crate::chain`]) the actuated joint's row: `q̇_a = j_theta · (ẋ, ẏ, φ̇)`
+    /// with the guides held.
     pub j_theta: Vector3<f64>,
     /// `β̇_i = j_beta · (ẋ, ẏ, φ̇)`.
     pub j_beta: Vector3<f64>,
@@ -64,7 +66,8 @@ impl LegState {
 /// [`crate::kinematics::Conditioning`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Thresholds {
-    /// Smallest admissible `|sin(β_i − θ_i)|` of any leg.
+    /// Smallest admissible `|sin(β_i − θ_i)|` of any leg (on the general path, of
+    /// [`crate::chain::LegPose::measure`]).
     pub leg: f64,
     /// Smallest admissible normalised determinant of the scaled `AᵀA` over the actuated legs.
     pub parallel: f64,
@@ -86,7 +89,9 @@ impl Default for Thresholds {
 pub struct Data {
     /// Per-leg state.
     pub legs: Vec<LegState>,
-    /// Actuator torques of the base revolutes (N·m); zero for unactuated legs.
+    /// Each leg's actuator effort: the torque of its base revolute (N·m) on the fast path, of its
+    /// actuated joint on the general path (N·m for a revolute, N for a prismatic); zero for
+    /// unactuated legs.
     pub tau: Vec<f64>,
     /// Force each leg's guide must hold along its direction (N); zero for legs without a guide.
     pub guide_force: Vec<f64>,

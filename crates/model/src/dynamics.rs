@@ -73,8 +73,18 @@ fn platform_forces(model: &Mechanism, (c, s): (f64, f64), m: &Motion) -> Vector3
 
 /// Solves `J⁻ᵀ τ = w` for the actuator torques with the weights in `data.inv_weights`
 /// (minimum norm for redundant actuation), then the guide forces. After [`generalized_forces`].
+///
+/// Errors: a mechanism that is not [`Mechanism::is_base_actuated_rrr`] (its efforts are
+/// [`crate::chain::inverse_dynamics`]'s).
 pub fn solve_torques(model: &Mechanism, data: &mut Data) -> Result<(), Error> {
     data.check_sizes(model)?;
+    if !model.is_base_actuated_rrr() {
+        return Err(Error::Invalid(format!(
+            "the staged torque solve of `{}` handles RRR legs actuated at the base \
+             (use pkm_model::chain::inverse_dynamics)",
+            model.name
+        )));
+    }
     let mut gram = Sym3::default();
     for ((leg, st), &iw) in model.legs.iter().zip(&data.legs).zip(&data.inv_weights) {
         if leg.actuated {

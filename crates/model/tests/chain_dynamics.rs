@@ -209,3 +209,87 @@ fn a_slider_past_its_stroke_names_the_leg_and_the_sample() {
         "{e}"
     );
 }
+
+/// The other entry points route a non-RRR mechanism to the general path or refuse it with an
+/// error naming the leg; none reads the RRR-only state silently.
+#[test]
+fn other_entry_points_route_or_refuse_a_non_rrr_mechanism() {
+    use pkm_model::drives::{Drive, Drives, Regeneration, Split};
+    use pkm_model::{batch, dynamics, kinematics};
+    let m = machine(LegKind::Rpr, Branch::Positive);
+    let mo = motion(0.01).sample(30).motion;
+    let mut data = Data::new(&m);
+    let e = kinematics::position(&m, &mut data, &mo.pos).unwrap_err();
+    assert!(e.to_string().contains("leg 0 is RPR"), "{e}");
+    let e = kinematics::forward_kinematics(&m, &[0.0; 3], mo.pos).unwrap_err();
+    assert!(e.to_string().contains("leg 0 is RPR"), "{e}");
+    let drives = Drives {
+        actuators: vec![Drive::ideal(); 3],
+        regeneration: Regeneration::SharedBus,
+        split: Split::MinimumNorm,
+    };
+    let e = drives.check(&m).unwrap_err();
+    assert!(e.to_string().contains("legs[0]"), "{e}");
+
+    let tau = dynamics::torques(&m, &mo).unwrap();
+    chain::inverse_dynamics(&m, &mut data, &mo, &[]).unwrap();
+    assert_eq!(tau.as_slice(), data.tau.as_slice());
+    assert!(dynamics::solve_torques(&m, &mut data).is_err());
+    let c = kinematics::conditioning(&m, &data);
+    assert_eq!(c.leg, data.leg_measure);
+    assert!(c.parallel > 0.0 && c.parallel <= 1.0);
+    // The actuated rows the general path stores make the effort map hold: Σ τ_i a_i = w.
+    let w = dynamics::platform_wrench(&m, &data, &data.tau);
+    assert!((w - data.wrench).norm() <= 1e-12 * data.wrench.norm());
+    let ke = dynamics::kinetic_energy(&m, &data, &mo.vel, mo.pos.z);
+    assert_eq!(
+        ke,
+        chain::kinetic_energy(&m, &data, &mo.vel, mo.pos.z, &[]).unwrap()
+    );
+
+    let traj = motion(0.01);
+    let scalar = energy::trajectory_energy_scalar(&m, &traj, &mut Data::new(&m)).unwrap();
+    for isa in [batch::Isa::Portable, batch::Isa::Avx2] {
+        if isa.available() {
+            let t = batch::trajectory_energy_on(isa, &m, &traj, &mut Data::new(&m)).unwrap();
+            assert_eq!(t, scalar);
+        }
+    }
+    let e = batch::trajectory_energies(&m, &traj, &mut Data::new(&m)).unwrap();
+    assert_eq!(e, scalar.energy);
+    let map = energy::energy_map(&m, &traj, &mut Data::new(&m), energy::Accounting::Net).unwrap();
+    let sum: f64 = map.iter().map(|r| r.2).sum();
+    assert_eq!(map.len(), traj.n_samples());
+    // Eq. (16)'s per-sample energies sum to the rectangle rule; rest to rest, the trapezoid's
+    // ends are zero, so the two agree.
+    assert!((sum - scalar.energy[0]).abs() <= 1e-9 * scalar.energy[1]);
+}
+
+/// A leg below the leg-singularity threshold is an error naming that leg and the sample.
+#[test]
+fn a_leg_singularity_names_the_leg() {
+    let m = machine(LegKind::Prr, Branch::Negative);
+    let traj = motion(0.01);
+    let pos = traj.sample(0).motion.pos;
+    let measures: Vec<f64> = (0..3)
+        .map(|i| chain::leg_pose(i, &m.legs[i], &pos).unwrap().measure)
+        .collect();
+    let lo = measures.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = measures.iter().cloned().fold(0.0, f64::max);
+    assert!(hi > lo + 1e-6, "the legs differ: {measures:?}");
+    let mut data = Data::new(&m);
+    data.thresholds.leg = 0.5 * (lo + hi);
+    let first = measures.iter().position(|&v| v < data.thresholds.leg);
+    let e = chain::trajectory_energy(&m, &traj, &[], &mut data).unwrap_err();
+    match e {
+        Error::Singular {
+            leg: Some(l),
+            at: Some(at),
+            ..
+        } => {
+            assert_eq!(Some(l), first, "{e}");
+            assert_eq!(at.index, 0, "{e}");
+        }
+        ref other => panic!("not a leg singularity: {other}"),
+    }
+}

@@ -111,8 +111,8 @@ fn twist_rate(s: &Twist, before: &Twist) -> Twist {
 pub struct LegMotion {
     /// The joints' unit twists `S_j` (see the module).
     pub joints: [Twist; 3],
-    /// `G⁻¹` with `G = [S₁ S₂ S₃]`: row `j` is the wrench at `O` (N, N, N·m per unit effort)
-    /// that only joint `j` resists.
+    /// `G⁻¹` with `G = [S₁ S₂ S₃]`: row `j` is the wrench at `O` (per unit effort of joint `j`)
+    /// whose power through joint `k`'s unit twist is 1 for `k = j` and 0 otherwise.
     pub g_inv: Matrix3<f64>,
     /// The guide carriage's unit twist `T_g` (zero without a guide).
     pub guide: Twist,
