@@ -24,7 +24,11 @@ fn work_energy_gap(model: &Mechanism, guided: bool, guide_work: bool, duration: 
     let w = vec![1.0; model.n_legs()];
     let sample = |t: f64| {
         let m = motion(Vector3::zeros(), end_pose(), duration, t);
-        let guides: Vec<GuideMotion> = if guided { vec![profile.eval(t)] } else { vec![] };
+        let guides: Vec<GuideMotion> = if guided {
+            vec![profile.eval(t)]
+        } else {
+            vec![]
+        };
         let s = lagrange::inverse_dynamics_guided(model, &m, &guides, &w).expect("solvable");
         let mut power = 0.0;
         for (i, leg) in model.legs.iter().enumerate() {
@@ -62,7 +66,11 @@ fn work_energy_theorem_for_every_kind_and_actuated_joint() {
             let model = machine(kind, Branch::Positive, joint, 9.81);
             let (gap, scale) = work_energy_gap(&model, false, false, 1.0);
             println!("{}: work–energy gap {gap:.3e} of {scale:.3e} J", model.name);
-            assert!(scale > 0.05, "{}: the motion changes the energy", model.name);
+            assert!(
+                scale > 0.05,
+                "{}: the motion changes the energy",
+                model.name
+            );
             assert!(gap < 1e-9, "{}: {gap:e}", model.name);
             worst = worst.max(gap);
             checked += 1;
@@ -80,7 +88,11 @@ fn work_energy_theorem_with_a_moving_guide() {
     for redundant in [false, true] {
         let model = guided_rrr(9.81, redundant);
         let (gap, scale) = work_energy_gap(&model, true, true, 1.0);
-        println!("{} ({} legs), moving guide: gap {gap:.3e} of {scale:.3e} J", model.name, model.n_legs());
+        println!(
+            "{} ({} legs), moving guide: gap {gap:.3e} of {scale:.3e} J",
+            model.name,
+            model.n_legs()
+        );
         assert!(scale > 0.05);
         assert!(gap < 1e-9, "{gap:e}");
         // Without the guide's work the balance fails: the moving guide does work.
@@ -107,15 +119,40 @@ fn vertical_3prr(mc: f64, ml: f64, ml2: f64, c2: f64, mp: f64) -> Mechanism {
     let right = Vector2::new(1.0, 0.0);
     let leg = |base: Vector2<f64>, attach, dir, distal| {
         Leg::new(base, attach, link(0.1, mc, 0.02), distal)
-            .kind(LegKind::Prr, Some(Slider { direction: dir, stroke: (-1.0, 1.0) }))
+            .kind(
+                LegKind::Prr,
+                Some(Slider {
+                    direction: dir,
+                    stroke: (-1.0, 1.0),
+                }),
+            )
             .branch(Branch::Negative)
     };
     let legs = vec![
-        leg(Vector2::new(-0.2, -0.5), Vector2::new(-0.2, 0.0), up, link(0.3, ml, 0.15)),
-        leg(Vector2::new(0.2, -0.5), Vector2::new(0.2, 0.0), up, link(0.3, ml, 0.15)),
-        leg(Vector2::new(-0.6, -0.1), Vector2::new(0.0, -0.1), right, link(0.3, ml2, c2)),
+        leg(
+            Vector2::new(-0.2, -0.5),
+            Vector2::new(-0.2, 0.0),
+            up,
+            link(0.3, ml, 0.15),
+        ),
+        leg(
+            Vector2::new(0.2, -0.5),
+            Vector2::new(0.2, 0.0),
+            up,
+            link(0.3, ml, 0.15),
+        ),
+        leg(
+            Vector2::new(-0.6, -0.1),
+            Vector2::new(0.0, -0.1),
+            right,
+            link(0.3, ml2, c2),
+        ),
     ];
-    let platform = Platform { mass: mp, inertia: 0.03, com: Vector2::zeros() };
+    let platform = Platform {
+        mass: mp,
+        inertia: 0.03,
+        com: Vector2::zeros(),
+    };
     Mechanism::new("vertical 3PRR", legs, platform, Vector2::new(0.0, -9.81)).expect("valid")
 }
 
@@ -126,8 +163,12 @@ fn vertical_3prr(mc: f64, ml: f64, ml2: f64, c2: f64, mp: f64) -> Mechanism {
 fn vertical_3prr_holds_its_platform_with_hand_solved_slider_forces() {
     let (mc, ml, ml2, c2, mp) = (0.7, 0.4, 0.5, 0.1, 2.0);
     let model = vertical_3prr(mc, ml, ml2, c2, mp);
-    let s = lagrange::inverse_dynamics(&model, &pkm_model::Motion::at_rest(Vector3::zeros()), &[1.0; 3])
-        .expect("solvable");
+    let s = lagrange::inverse_dynamics(
+        &model,
+        &pkm_model::Motion::at_rest(Vector3::zeros()),
+        &[1.0; 3],
+    )
+    .expect("solvable");
     let f = 9.81 * (mp + 2.0 * (mc + ml) + ml2 * c2 / 0.3) / 2.0;
     println!("3PRR slider forces {:?}, by hand ({f}, {f}, 0)", s.tau);
     assert!((s.tau[0] - f).abs() < 1e-12 * f, "{:?} vs {f}", s.tau);
@@ -135,7 +176,11 @@ fn vertical_3prr_holds_its_platform_with_hand_solved_slider_forces() {
     assert!(s.tau[2].abs() < 1e-12 * f, "{:?}", s.tau);
     // The positions are the hand-placed ones: carriages at s = 0.2, 0.2 and 0.3 m.
     for (i, s_hand) in [0.2, 0.2, 0.3].into_iter().enumerate() {
-        assert!((s.positions.joints[i][0] - s_hand).abs() < 1e-12, "{:?}", s.positions.joints);
+        assert!(
+            (s.positions.joints[i][0] - s_hand).abs() < 1e-12,
+            "{:?}",
+            s.positions.joints
+        );
     }
 }
 
@@ -163,7 +208,12 @@ fn rrr_machines_agree_with_the_fast_path() {
             dynamics::inverse_dynamics(model, &mut data, &m).expect("fast path");
             let s = lagrange::inverse_dynamics(model, &m, &data.inv_weights).expect("Lagrange");
             let scale = data.tau.iter().fold(0.0_f64, |a, t| a.max(t.abs()));
-            for (a, b) in data.tau.iter().zip(&s.tau).chain(data.guide_force.iter().zip(&s.guide_force)) {
+            for (a, b) in data
+                .tau
+                .iter()
+                .zip(&s.tau)
+                .chain(data.guide_force.iter().zip(&s.guide_force))
+            {
                 let e = (a - b).abs() / scale;
                 assert!(e < 1e-9, "{}: {a} vs {b}", model.name);
                 worst = worst.max(e);
@@ -173,5 +223,7 @@ fn rrr_machines_agree_with_the_fast_path() {
     }
     assert_eq!(checked, 300);
     assert!(models[2].n_guides() == 1);
-    println!("RRR fast path vs Lagrange: worst relative difference {worst:.3e} over {checked} samples");
+    println!(
+        "RRR fast path vs Lagrange: worst relative difference {worst:.3e} over {checked} samples"
+    );
 }

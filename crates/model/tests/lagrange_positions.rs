@@ -27,15 +27,26 @@ fn gap(model: &Mechanism, pos: &Vector3<f64>, guides: &[GuideMotion], p: &Positi
             None => leg.base,
         };
         let lp = chain::leg_pose_from(i, leg, base, pos).expect("reachable");
-        for (k, (frame, link)) in lp.bodies.iter().zip([&leg.proximal, &leg.distal]).enumerate() {
+        for (k, (frame, link)) in lp
+            .bodies
+            .iter()
+            .zip([&leg.proximal, &leg.distal])
+            .enumerate()
+        {
             let b = 2 * i + k;
             let g = frame.point(link.com);
-            worst = worst.max((g.x - p.q[3 * b]).abs()).max((g.y - p.q[3 * b + 1]).abs());
+            worst = worst
+                .max((g.x - p.q[3 * b]).abs())
+                .max((g.y - p.q[3 * b + 1]).abs());
             worst = worst.max(wrap(frame.angle - p.q[3 * b + 2]).abs());
         }
         for j in 0..3 {
             let d = lp.q[j] - p.joints[i][j];
-            let d = if leg.kind.prismatic_joint() == Some(j) { d } else { wrap(d) };
+            let d = if leg.kind.prismatic_joint() == Some(j) {
+                d
+            } else {
+                wrap(d)
+            };
             worst = worst.max(d.abs());
         }
     }
@@ -61,7 +72,12 @@ fn newton_positions_agree_with_the_closed_form_for_every_kind_and_mode() {
                 let p = lagrange::positions(&model, &pos, &[]).expect("reachable");
                 let e = gap(&model, &pos, &[], &p);
                 assert!(e <= 1e-12, "{} {branch:?} at {pos:?}: {e:e}", model.name);
-                assert!(p.residual <= 1e-13, "{}: residual {:e}", model.name, p.residual);
+                assert!(
+                    p.residual <= 1e-13,
+                    "{}: residual {:e}",
+                    model.name,
+                    p.residual
+                );
                 worst = worst.max(e);
                 least_start = least_start.min(p.start_residual);
                 checked += 1;
@@ -69,7 +85,10 @@ fn newton_positions_agree_with_the_closed_form_for_every_kind_and_mode() {
         }
     }
     assert_eq!(checked, 7 * 40);
-    assert!(least_start > 1e-3, "the starts are perturbed: {least_start:e}");
+    assert!(
+        least_start > 1e-3,
+        "the starts are perturbed: {least_start:e}"
+    );
     println!("Newton vs closed form: worst {worst:e} over {checked} poses; smallest start residual {least_start:e}");
 }
 
@@ -97,14 +116,24 @@ fn closed_form(model: &Mechanism, pos: &Vector3<f64>) -> DVector<f64> {
     let mut q = DVector::zeros(3 * (2 * n + 1));
     for (i, leg) in model.legs.iter().enumerate() {
         let lp = chain::leg_pose(i, leg, pos).expect("reachable");
-        for (k, (frame, link)) in lp.bodies.iter().zip([&leg.proximal, &leg.distal]).enumerate() {
+        for (k, (frame, link)) in lp
+            .bodies
+            .iter()
+            .zip([&leg.proximal, &leg.distal])
+            .enumerate()
+        {
             let g = frame.point(link.com);
-            q.fixed_rows_mut::<3>(3 * (2 * i + k)).copy_from(&Vector3::new(g.x, g.y, frame.angle));
+            q.fixed_rows_mut::<3>(3 * (2 * i + k))
+                .copy_from(&Vector3::new(g.x, g.y, frame.angle));
         }
     }
     let c = model.platform.com;
     let (s, co) = pos.z.sin_cos();
-    let g = Vector3::new(pos.x + co * c.x - s * c.y, pos.y + s * c.x + co * c.y, pos.z);
+    let g = Vector3::new(
+        pos.x + co * c.x - s * c.y,
+        pos.y + s * c.x + co * c.y,
+        pos.z,
+    );
     q.fixed_rows_mut::<3>(6 * n).copy_from(&g);
     q
 }
@@ -125,14 +154,22 @@ fn a_perturbed_start_converges_and_the_other_mode_is_refused() {
         }
         let p = lagrange::positions_from(&model, &pos, &[], start).expect("converges");
         assert!((&p.q - &exact).amax() <= 1e-12, "{kind:?}");
-        assert!(p.iterations >= 3 && p.start_residual > 0.01, "{kind:?}: {p:?}");
+        assert!(
+            p.iterations >= 3 && p.start_residual > 0.01,
+            "{kind:?}: {p:?}"
+        );
 
         let other = machine(kind, Branch::Negative, 0, 0.0);
         let e = lagrange::positions_from(&model, &pos, &[], closed_form(&other, &pos))
             .expect_err("the other mode is refused");
         let msg = e.to_string();
         assert!(matches!(e, Error::NoConvergence { .. }), "{msg}");
-        assert!(msg.contains("leg 0") && msg.contains("positive working mode") && msg.contains("other mode"), "{msg}");
+        assert!(
+            msg.contains("leg 0")
+                && msg.contains("positive working mode")
+                && msg.contains("other mode"),
+            "{msg}"
+        );
         checked += 1;
     }
     assert_eq!(checked, 3);

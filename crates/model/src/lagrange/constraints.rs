@@ -82,10 +82,7 @@ fn point_state(q: &DVector<f64>, qd: Option<&DVector<f64>>, p: Point) -> PointSt
 fn axis_state(q: &DVector<f64>, qd: Option<&DVector<f64>>, axis: Axis) -> (Vector2<f64>, f64) {
     match axis {
         Axis::Ground(w) => (w, 0.0),
-        Axis::Body(f, local) => (
-            rot(q[3 * f + 2], local),
-            qd.map_or(0.0, |qd| qd[3 * f + 2]),
-        ),
+        Axis::Body(f, local) => (rot(q[3 * f + 2], local), qd.map_or(0.0, |qd| qd[3 * f + 2])),
     }
 }
 

@@ -37,7 +37,11 @@ pub(crate) fn inertial_forces(model: &Mechanism, qdd: &DVector<f64>) -> DVector<
 
 /// `G` (one row per actuated leg, in leg order): the gradient of the actuated joint's
 /// coordinate at `q`.
-pub(crate) fn actuator_gradients(model: &Mechanism, sys: &System, q: &DVector<f64>) -> DMatrix<f64> {
+pub(crate) fn actuator_gradients(
+    model: &Mechanism,
+    sys: &System,
+    q: &DVector<f64>,
+) -> DMatrix<f64> {
     let act: Vec<usize> = model.actuated_legs().collect();
     let mut g = DMatrix::zeros(act.len(), q.len());
     for (r, &i) in act.iter().enumerate() {
@@ -90,7 +94,11 @@ pub(crate) fn multipliers(
 
 /// Each leg's base reaction (N): the constraint force `−Σ λ_k ∂Φ_k/∂x` of its base joint's
 /// two rows on its proximal body, from the ground, guide or rail.
-pub(crate) fn base_reactions(sys: &System, jac: &DMatrix<f64>, lambda: &DVector<f64>) -> Vec<Vector2<f64>> {
+pub(crate) fn base_reactions(
+    sys: &System,
+    jac: &DMatrix<f64>,
+    lambda: &DVector<f64>,
+) -> Vec<Vector2<f64>> {
     (0..sys.n)
         .map(|i| {
             let (x, y) = (3 * (2 * i), 3 * (2 * i) + 1);

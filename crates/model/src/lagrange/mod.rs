@@ -1,21 +1,21 @@
 //! A second, independent formulation of the inverse dynamics: absolute coordinates with Lagrange
-//! multipliers on the loop-closure constraints, for legs of every kind ([`LegKind`]).
+//! multipliers on the loop-closure constraints, for legs of every kind ([`LegKind`](crate::mechanism::LegKind)).
 //!
-//! Every body (each leg's two moving bodies, as [`LegKind`]'s table defines them, and the
+//! Every body (each leg's two moving bodies, as [`LegKind`](crate::mechanism::LegKind)'s table defines them, and the
 //! platform) gets its own coordinates `(x_G, y_G, ϑ)`. Every joint is two algebraic
-//! constraints `Φ(q, t) = 0` ([`system`]): a revolute, two coincident points; a prismatic
+//! constraints `Φ(q, t) = 0`: a revolute, two coincident points; a prismatic
 //! joint, the relative rotation locked and the offset normal to the slide zero; a guide, the
 //! base point on the guide's line and its offset along it prescribed as δ(t) (a rheonomic
 //! constraint for a moving guide). The prescribed platform pose adds three driving
 //! constraints. The stages, none of which uses the model's closed-form kinematics:
 //!
 //! 1. positions: Newton's method on `Φ = 0` from a start that knows only each leg's working
-//!    mode, the mode found checked ([`positions`]);
+//!    mode, the mode found checked ([`mod@positions`]);
 //! 2. velocities and accelerations: generic linear solves `Φ_q q̇ = −Φ_t`, `Φ_q q̈ = γ`;
 //! 3. efforts: the equations of motion `M q̈ = Q_g + Gᵀ τ − Φ_qᵀ λ` projected on the null
 //!    space `N` of the joint constraints (`Φ_j N = 0`), `Nᵀ Gᵀ τ = Nᵀ (M q̈ − Q_g)`, with the
 //!    weighted minimum norm under redundancy; then the multipliers `λ`, which give every joint
-//!    reaction and the guide forces ([`efforts`]).
+//!    reaction and the guide forces.
 //!
 //! This is slow (dense `O(n³)` solves per sample) and exists to cross-check [`crate::dynamics`]
 //! and [`crate::chain`]; they must agree to round-off.
@@ -36,7 +36,7 @@ pub use positions::Positions;
 #[derive(Clone, Debug)]
 pub struct Solution {
     /// Actuator efforts, one per leg (N·m for an actuated R, N for an actuated P, zero for a
-    /// passive leg), conjugate to the actuated joint's coordinate as [`LegKind`]'s table
+    /// passive leg), conjugate to the actuated joint's coordinate as [`LegKind`](crate::mechanism::LegKind)'s table
     /// defines it; the weighted minimum norm under redundancy.
     pub tau: Vec<f64>,
     /// Force each leg's guide holds along its direction (N); zero without a guide.
@@ -76,7 +76,7 @@ pub fn inverse_dynamics(
 /// its actuator force along its direction ([`Solution::guide_force`]) does work `f δ̇`.
 ///
 /// Errors: [`Error::Invalid`] for a wrong number of guide motions or weights; those of
-/// [`positions`] (an unreachable pose, a mode not found, a stroke left); [`Error::Singular`]
+/// [`positions()`] (an unreachable pose, a mode not found, a stroke left); [`Error::Singular`]
 /// when a linear solve fails (a singular configuration).
 pub fn inverse_dynamics_guided(
     model: &Mechanism,
@@ -97,7 +97,7 @@ pub fn inverse_dynamics_guided(
 }
 
 /// The positions of every body at platform pose `pos` with guide `k` at `guides[k].offset`,
-/// by Newton's method from the working-mode starts (see [`positions`]).
+/// by Newton's method from the working-mode starts (see [`mod@positions`]).
 pub fn positions(
     model: &Mechanism,
     pos: &Vector3<f64>,

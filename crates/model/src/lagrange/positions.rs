@@ -70,7 +70,15 @@ fn angle_of(v: Vector2<f64>) -> f64 {
 
 /// A start for leg `i` with offset fraction `k` (see [`START_FRACTIONS`]): its base point `a`,
 /// its platform joint `b`, the platform angle `phi` (rad).
-fn start_leg(q: &mut DVector<f64>, i: usize, leg: &Leg, a: Vector2<f64>, b: Vector2<f64>, phi: f64, k: f64) {
+fn start_leg(
+    q: &mut DVector<f64>,
+    i: usize,
+    leg: &Leg,
+    a: Vector2<f64>,
+    b: Vector2<f64>,
+    phi: f64,
+    k: f64,
+) {
     let (p, d) = (2 * i, 2 * i + 1);
     let (lp, ld) = (&leg.proximal, &leg.distal);
     let sign = leg.branch.sign();
@@ -93,7 +101,10 @@ fn start_leg(q: &mut DVector<f64>, i: usize, leg: &Leg, a: Vector2<f64>, b: Vect
         }
         LegKind::Rpr => {
             let theta = angle_of(b - a) + k;
-            let rho = leg.slider.as_ref().map_or(ld.length, |s| 0.5 * (s.stroke.0 + s.stroke.1));
+            let rho = leg
+                .slider
+                .as_ref()
+                .map_or(ld.length, |s| 0.5 * (s.stroke.0 + s.stroke.1));
             place(q, p, a, theta, lp.com);
             place(q, d, a + e(theta) * (rho - ld.length), theta, ld.com);
         }
@@ -109,7 +120,9 @@ fn start_leg(q: &mut DVector<f64>, i: usize, leg: &Leg, a: Vector2<f64>, b: Vect
 }
 
 fn slider(leg: &Leg) -> Vector2<f64> {
-    leg.slider.as_ref().map_or(Vector2::new(1.0, 0.0), |s| s.direction)
+    leg.slider
+        .as_ref()
+        .map_or(Vector2::new(1.0, 0.0), |s| s.direction)
 }
 
 /// The start with offset fraction `k` at platform pose `pos` and guide offsets `offsets`
@@ -150,14 +163,21 @@ fn tolerance(model: &Mechanism) -> f64 {
 
 /// Newton's method `Φ_q Δq = −Φ` from `q` with a backtracking line search on `|Φ|₂`
 /// (at most [`MAX_ITERATIONS`] iterations of at most [`MAX_HALVINGS`] halvings each).
-fn newton(rows: &[Constraint], mut q: DVector<f64>, tol: f64) -> Result<(DVector<f64>, usize), Stall> {
+fn newton(
+    rows: &[Constraint],
+    mut q: DVector<f64>,
+    tol: f64,
+) -> Result<(DVector<f64>, usize), Stall> {
     let mut phi = residuals(rows, &q);
     for it in 0..MAX_ITERATIONS {
         if phi.amax() <= tol {
             return Ok((q, it));
         }
         let Some(dq) = jacobian(rows, &q).lu().solve(&(-&phi)) else {
-            return Err(Stall { iterations: it, phi });
+            return Err(Stall {
+                iterations: it,
+                phi,
+            });
         };
         let norm = phi.norm();
         let mut t = 1.0;
@@ -176,7 +196,12 @@ fn newton(rows: &[Constraint], mut q: DVector<f64>, tol: f64) -> Result<(DVector
                 q = qn;
                 phi = pn;
             }
-            None => return Err(Stall { iterations: it + 1, phi }),
+            None => {
+                return Err(Stall {
+                    iterations: it + 1,
+                    phi,
+                })
+            }
         }
     }
     if phi.amax() <= tol {
@@ -231,7 +256,11 @@ fn wrong_mode(model: &Mechanism, sys: &System, q: &DVector<f64>) -> Option<(usiz
     let joints = joint_values(sys, q);
     model.legs.iter().enumerate().find_map(|(i, leg)| {
         let rho = joints[i][1];
-        let want = if leg.kind.has_two_modes() { leg.branch.sign() } else { 1.0 };
+        let want = if leg.kind.has_two_modes() {
+            leg.branch.sign()
+        } else {
+            1.0
+        };
         let side = mode_side(i, leg, q, rho);
         // At the boundary between the modes (a leg singularity) either side is the leg's.
         (side * want < -1e-9).then_some((i, side))
@@ -299,7 +328,12 @@ fn accept(
     }))
 }
 
-fn wrong_mode_error(model: &Mechanism, pos: &Vector3<f64>, (i, side): (usize, f64), from: &str) -> Error {
+fn wrong_mode_error(
+    model: &Mechanism,
+    pos: &Vector3<f64>,
+    (i, side): (usize, f64),
+    from: &str,
+) -> Error {
     let leg = &model.legs[i];
     Error::NoConvergence {
         what: format!(
@@ -324,7 +358,11 @@ fn wrong_mode_error(model: &Mechanism, pos: &Vector3<f64>, (i, side): (usize, f6
 /// Errors: [`Error::NoConvergence`] naming the leg when Newton's method stalls (an
 /// unreachable pose) or every start lands in the other working mode; [`Error::Stroke`] when
 /// a slider leaves its stroke.
-pub(crate) fn solve(model: &Mechanism, sys: &System, pos: &Vector3<f64>) -> Result<Positions, Error> {
+pub(crate) fn solve(
+    model: &Mechanism,
+    sys: &System,
+    pos: &Vector3<f64>,
+) -> Result<Positions, Error> {
     let offsets = guide_offsets(sys);
     let mut last = None;
     for k in START_FRACTIONS {

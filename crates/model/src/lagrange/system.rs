@@ -83,7 +83,14 @@ fn revolute(a: Point, b: Point) -> [Constraint; 2] {
 /// A prismatic joint: body `b`'s rotation relative to `frame` (`None`: the ground) locked at
 /// `angle` (rad), and its point `pb` on the slide through `pa` along the local direction `dir`
 /// of `frame` (zero offset normal to the slide).
-fn prismatic(frame: Option<usize>, dir: Vector2<f64>, pa: Point, b: usize, pb: Point, angle: f64) -> [Constraint; 2] {
+fn prismatic(
+    frame: Option<usize>,
+    dir: Vector2<f64>,
+    pa: Point,
+    b: usize,
+    pb: Point,
+    angle: f64,
+) -> [Constraint; 2] {
     let normal = match frame {
         Some(f) => Axis::Body(f, perp(dir)),
         None => Axis::Ground(perp(dir)),
@@ -111,11 +118,7 @@ fn slide(frame: Option<usize>, dir: Vector2<f64>, pa: Point, pb: Point, offset: 
         None => Axis::Ground(dir),
     };
     Coordinate {
-        f: Function::Projection {
-            axis,
-            a: pa,
-            b: pb,
-        },
+        f: Function::Projection { axis, a: pa, b: pb },
         offset,
     }
 }
@@ -178,16 +181,31 @@ fn leg_rows(
             rows.extend(base_revolute(leg, proximal_end(p, lp), guide));
             rows.extend(revolute(along(p, lp, lp.length), proximal_end(d, ld)));
             rows.extend(revolute(along(d, ld, ld.length), plat_b));
-            [rotation(None, p, 0.0), rotation(Some(p), d, 0.0), rotation(Some(d), plat, 0.0)]
+            [
+                rotation(None, p, 0.0),
+                rotation(Some(p), d, 0.0),
+                rotation(Some(d), plat, 0.0),
+            ]
         }
         LegKind::Prr => {
             let u = slider_direction(leg);
             let rail = Point::Ground(leg.base);
-            rows.extend(prismatic(None, u, rail, p, proximal_end(p, lp), angle_of(u)));
+            rows.extend(prismatic(
+                None,
+                u,
+                rail,
+                p,
+                proximal_end(p, lp),
+                angle_of(u),
+            ));
             rows.extend(revolute(proximal_end(p, lp), proximal_end(d, ld)));
             rows.extend(revolute(along(d, ld, ld.length), plat_b));
             let s = slide(None, u, rail, proximal_end(p, lp), 0.0);
-            [s, rotation(Some(p), d, angle_of(u)), rotation(Some(d), plat, 0.0)]
+            [
+                s,
+                rotation(Some(p), d, angle_of(u)),
+                rotation(Some(d), plat, 0.0),
+            ]
         }
         LegKind::Rpr => {
             let a = proximal_end(p, lp);
@@ -201,9 +219,20 @@ fn leg_rows(
             let v = slider_direction(leg);
             rows.extend(revolute(Point::Ground(leg.base), proximal_end(p, lp)));
             rows.extend(revolute(along(p, lp, lp.length), proximal_end(d, ld)));
-            rows.extend(prismatic(Some(plat), v, plat_b, d, proximal_end(d, ld), angle_of(v)));
+            rows.extend(prismatic(
+                Some(plat),
+                v,
+                plat_b,
+                d,
+                proximal_end(d, ld),
+                angle_of(v),
+            ));
             let s = slide(Some(plat), v, plat_b, proximal_end(d, ld), 0.0);
-            [rotation(None, p, 0.0), rotation(Some(p), d, -angle_of(v)), s]
+            [
+                rotation(None, p, 0.0),
+                rotation(Some(p), d, -angle_of(v)),
+                s,
+            ]
         }
     };
     (rows, coords)
@@ -224,8 +253,14 @@ fn driving(model: &Mechanism, plat: usize, m: &Motion) -> [Constraint; 3] {
         b: c,
     };
     [
-        Constraint { f: on(EX), target: target(0) },
-        Constraint { f: on(EY), target: target(1) },
+        Constraint {
+            f: on(EX),
+            target: target(0),
+        },
+        Constraint {
+            f: on(EY),
+            target: target(1),
+        },
         Constraint {
             f: Function::Angle { a: None, b: plat },
             target: target(2),
@@ -237,7 +272,11 @@ fn driving(model: &Mechanism, plat: usize, m: &Motion) -> [Constraint; 3] {
 /// following `guides[k]`.
 ///
 /// Errors: [`Error::Invalid`] when `guides` does not hold one entry per guide.
-pub(crate) fn build(model: &Mechanism, m: &Motion, guides: &[GuideMotion]) -> Result<System, Error> {
+pub(crate) fn build(
+    model: &Mechanism,
+    m: &Motion,
+    guides: &[GuideMotion],
+) -> Result<System, Error> {
     if guides.len() != model.n_guides() {
         return Err(Error::Invalid(format!(
             "Lagrange formulation: {} guide motions given for {} guides",

@@ -30,7 +30,11 @@ pub fn leg(kind: LegKind, k: usize, branch: Branch, actuated_joint: usize) -> Le
     let base = dir(a) * 0.5;
     let attach = dir(a + 40.0) * 0.12;
     let (proximal, distal, slider) = match kind {
-        LegKind::Rrr => (link(0.35, 1.1, 0.14, 0.012), link(0.3, 0.8, 0.135, 0.009), None),
+        LegKind::Rrr => (
+            link(0.35, 1.1, 0.14, 0.012),
+            link(0.3, 0.8, 0.135, 0.009),
+            None,
+        ),
         LegKind::Prr => (
             link(0.1, 0.9, 0.03, 0.004),
             link(0.45, 0.8, 0.2, 0.011),
@@ -73,7 +77,9 @@ fn platform() -> Platform {
 /// A 3-leg machine of one kind, every leg in working mode `branch`, actuated at joint
 /// `actuated_joint`, with gravity `g` (m/s²) along −y.
 pub fn machine(kind: LegKind, branch: Branch, actuated_joint: usize, g: f64) -> Mechanism {
-    let legs = (0..3).map(|k| leg(kind, k, branch, actuated_joint)).collect();
+    let legs = (0..3)
+        .map(|k| leg(kind, k, branch, actuated_joint))
+        .collect();
     let name = format!("3{} actuated at joint {actuated_joint}", kind.name());
     Mechanism::new(name, legs, platform(), Vector2::new(0.0, -g)).expect("valid machine")
 }
