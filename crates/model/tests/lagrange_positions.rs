@@ -185,6 +185,7 @@ fn an_unreachable_pose_is_a_clear_error() {
         let far = Vector3::new(3.0, 0.2, 0.1);
         let e = lagrange::positions(&model, &far, &[]).expect_err("out of reach");
         let msg = e.to_string();
+        println!("{kind:?} at {far:?}: {msg}");
         let refused = match e {
             Error::NoConvergence { iterations, .. } => {
                 assert!(iterations <= lagrange::positions::MAX_ITERATIONS, "{msg}");

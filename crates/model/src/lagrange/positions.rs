@@ -143,6 +143,20 @@ fn start(model: &Mechanism, pos: &Vector3<f64>, offsets: &[f64], k: f64) -> DVec
     q
 }
 
+/// One more full Newton step from a converged `q` (residual `phi`), kept when it lowers
+/// `|Φ|₂`: it takes the positions from the tolerance down to the round-off floor.
+fn polish(rows: &[Constraint], q: DVector<f64>, phi: &DVector<f64>) -> DVector<f64> {
+    let Some(dq) = jacobian(rows, &q).lu().solve(&(-phi)) else {
+        return q;
+    };
+    let trial = &q + dq;
+    if residuals(rows, &trial).norm() < phi.norm() {
+        trial
+    } else {
+        q
+    }
+}
+
 /// Why Newton's method stopped without converging: the iterations spent and the last
 /// residual vector.
 struct Stall {
@@ -171,7 +185,7 @@ fn newton(
     let mut phi = residuals(rows, &q);
     for it in 0..MAX_ITERATIONS {
         if phi.amax() <= tol {
-            return Ok((q, it));
+            return Ok((polish(rows, q, &phi), it));
         }
         let Some(dq) = jacobian(rows, &q).lu().solve(&(-&phi)) else {
             return Err(Stall {
@@ -352,11 +366,12 @@ fn wrong_mode_error(
 }
 
 /// The positions of every body at the system's prescribed platform pose `pos` and guide
-/// offsets, by Newton's method from the working-mode starts (tried in turn while Newton lands
-/// in another working mode).
+/// offsets, by Newton's method from the working-mode starts (tried in turn while Newton stalls
+/// or lands in another working mode).
 ///
 /// Errors: [`Error::NoConvergence`] naming the leg when Newton's method stalls (an
-/// unreachable pose) or every start lands in the other working mode; [`Error::Stroke`] when
+/// unreachable pose) or lands in the other working mode from every start (the last start's
+/// failure); [`Error::Stroke`] when
 /// a slider leaves its stroke.
 pub(crate) fn solve(
     model: &Mechanism,
@@ -366,13 +381,15 @@ pub(crate) fn solve(
     let offsets = guide_offsets(sys);
     let mut last = None;
     for k in START_FRACTIONS {
-        match accept(model, sys, pos, start(model, pos, &offsets, k))? {
-            Ok(p) => return Ok(p),
-            Err(wrong) => last = Some(wrong),
+        match accept(model, sys, pos, start(model, pos, &offsets, k)) {
+            Ok(Ok(p)) => return Ok(p),
+            Ok(Err(wrong)) => last = Some(wrong_mode_error(model, pos, wrong, "from every start")),
+            // A stall may be this start's alone: the next one is tried.
+            Err(stall @ Error::NoConvergence { .. }) => last = Some(stall),
+            Err(other) => return Err(other),
         }
     }
-    let wrong = last.unwrap_or((0, 0.0));
-    Err(wrong_mode_error(model, pos, wrong, "from every start"))
+    Err(last.unwrap_or_else(|| Error::Invalid("no Newton start was tried".into())))
 }
 
 /// [`solve`] from the given start `q0` only (absolute coordinates as [`Positions::q`]).
