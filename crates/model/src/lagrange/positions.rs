@@ -4,10 +4,11 @@
 //! The start puts each leg's elbow (RRR), carriage (PRR) or block (RRP) on the side of its
 //! working mode at a fixed fraction of the link length, and an RPR leg's cylinder a fixed angle
 //! off the line `A → B` at mid-stroke; none of it solves the loop closure, so the start misses
-//! it by a good fraction of a link length and Newton does the solving. Newton's method
-//! converges to whichever root is nearest, which may be the other working mode: that is
-//! detected (the side of the elbow, carriage or block) and the next start, farther to the
-//! mode's side, is tried; all starts landing in the other mode is an error.
+//! it by centimetres and Newton does the solving. Newton's method converges to whichever root
+//! attracts the start, which may be the other working mode: that is detected (the side of the
+//! elbow, carriage or block, the sign of the RPR's length) and the next start, at another
+//! fraction, is tried; a start that stalls also passes to the next. Landing in the other mode
+//! from every start is an error, never a silent answer in the wrong mode.
 
 use super::constraints::{rot, Constraint};
 use super::system::{platform_joint, System};
