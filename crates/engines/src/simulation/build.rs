@@ -97,7 +97,7 @@ pub(crate) fn wrap_pi(a: f64) -> f64 {
 
 /// A dynamic body at `origin` (m) turned by `angle` (rad), with its mass (kg), centre of mass
 /// `com` (body frame, m) and inertia about it (kg·m²) given directly, never sleeping.
-fn dynamic_body(
+pub(crate) fn dynamic_body(
     world: &mut PhysicsWorld,
     origin: Vector,
     angle: f64,
@@ -158,7 +158,12 @@ pub(crate) fn build(model: &Mechanism, setup: &RigSetup) -> Rig {
 }
 
 /// An empty world with the run's integration parameters and the mechanism's gravity.
-fn physics_world(model: &Mechanism, spec: &SimulationSpec, dt: f64, pgs: usize) -> PhysicsWorld {
+pub(crate) fn physics_world(
+    model: &Mechanism,
+    spec: &SimulationSpec,
+    dt: f64,
+    pgs: usize,
+) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = v(model.gravity);
     let p = &mut world.integration_parameters;
@@ -171,7 +176,7 @@ fn physics_world(model: &Mechanism, spec: &SimulationSpec, dt: f64, pgs: usize) 
 }
 
 /// The platform body at `pose`, moving with the twist `vel`.
-fn add_platform(
+pub(crate) fn add_platform(
     world: &mut PhysicsWorld,
     model: &Mechanism,
     pose: &nalgebra::Vector3<f64>,

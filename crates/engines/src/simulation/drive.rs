@@ -17,6 +17,7 @@ use super::measure::{self, Step};
 use super::{Run, RunKind};
 use crate::collision::Pair;
 use nalgebra::Vector3;
+use pkm_model::chain::GuideProfile;
 use pkm_model::data::Data;
 use pkm_model::dynamics;
 use pkm_model::energy;
@@ -108,7 +109,13 @@ pub fn actuation(model: &Mechanism, kind: &RunKind) -> Vec<Actuation> {
 }
 
 /// The divergence error of `quantity` at `time` (s).
-fn diverged(scenario: &str, time: f64, quantity: String, value: f64, bound: f64) -> Error {
+pub(super) fn diverged(
+    scenario: &str,
+    time: f64,
+    quantity: String,
+    value: f64,
+    bound: f64,
+) -> Error {
     Error::Diverged {
         scenario: scenario.to_string(),
         time,
@@ -138,14 +145,15 @@ pub struct Models<'a> {
 #[derive(Clone, Debug)]
 #[must_use = "a RunBuilder does nothing until `.run()`"]
 pub struct RunBuilder<'a> {
-    models: Models<'a>,
-    traj: &'a Trajectory,
-    spec: &'a SimulationSpec,
-    samples: usize,
-    kind: RunKind,
-    scenario: &'a str,
-    sensors: Option<&'a CollisionSpec>,
-    torques: Option<&'a [Vec<f64>]>,
+    pub(super) models: Models<'a>,
+    pub(super) traj: &'a Trajectory,
+    pub(super) spec: &'a SimulationSpec,
+    pub(super) samples: usize,
+    pub(super) kind: RunKind,
+    pub(super) scenario: &'a str,
+    pub(super) sensors: Option<&'a CollisionSpec>,
+    pub(super) torques: Option<&'a [Vec<f64>]>,
+    pub(super) guide_profiles: Option<Vec<GuideProfile>>,
 }
 
 impl<'a> RunBuilder<'a> {
@@ -164,6 +172,7 @@ impl<'a> RunBuilder<'a> {
             scenario: "",
             sensors: None,
             torques: None,
+            guide_profiles: None,
         }
     }
 
@@ -208,6 +217,17 @@ impl<'a> RunBuilder<'a> {
     /// refused (its guide forces depend on the split).
     pub fn torques(mut self, series: &'a [Vec<f64>]) -> Self {
         self.torques = Some(series);
+        self
+    }
+
+    /// Guide `k` (in leg order) moves along `profiles[k]` (δ(t), [`GuideProfile`]): its slider's
+    /// position motor follows it and its measured force is [`super::Step::guide_measured`]
+    /// (the slider's own inertia removed). Without profiles every guide is held at its offset.
+    /// A run with profiles takes the general path ([`super::chain_drive`]), whose analytic
+    /// efforts come from [`pkm_model::chain::inverse_dynamics`]. Errors at `.run()`: a count
+    /// other than one profile per guide.
+    pub fn guide_profiles(mut self, profiles: Vec<GuideProfile>) -> Self {
+        self.guide_profiles = Some(profiles);
         self
     }
 
@@ -609,7 +629,7 @@ impl<'a> Stepper<'a> {
 }
 
 /// Reads every body's `(vx, vy, ω)` into `out`.
-fn read_vels(rig: &Rig, out: &mut [BodyVel]) {
+pub(super) fn read_vels(rig: &Rig, out: &mut [BodyVel]) {
     for (o, b) in out.iter_mut().zip(&rig.bodies) {
         let rb = &rig.world.bodies[b.handle];
         let lv = rb.linvel();
@@ -658,6 +678,9 @@ fn given_torques(
 /// The run of a [`RunBuilder`]: the analytic reference, the rig at `t₀`, then per sample the
 /// pose measurements, the step, the joint measurements and the [`Step`] record.
 fn simulate(b: RunBuilder<'_>) -> Result<Run, Error> {
+    if super::chain_drive::needs_general_path(b.models.plant, b.guide_profiles.as_deref()) {
+        return super::chain_drive::simulate(b);
+    }
     let model = b.models.plant;
     let (traj, spec, kind) = (b.traj, b.spec, b.kind);
     let dt = traj.dt;

@@ -41,6 +41,8 @@
 //! [`SimulationSpec`]) stops with [`Error::Diverged`] naming the scenario, time and quantity.
 
 pub mod build;
+mod chain_drive;
+mod chain_rig;
 mod colliders;
 pub mod drive;
 pub mod link;

@@ -1,0 +1,552 @@
+//! The rig of a mechanism with legs of any kind ([`pkm_model::mechanism::LegKind`]: RRR,
+//! PRR, RPR, RRP), guides held or moving: the general path beside [`super::build`]'s RRR rig.
+//!
+//! Every leg is a chain of four bodies, `0` its base (the ground, or the slider of a (P)RRR
+//! guide), `1` and `2` its two moving bodies as [`pkm_model::chain::leg_pose`] places them
+//! ([`Frame`]: origin at the body's proximal end, local x along its axis, so a body's rotation
+//! is its frame's angle), `3` the platform; joint `j` joins body `j` to body `j + 1` and has
+//! the type `kind.joints()[j]`:
+//!
+//! * a revolute joint's anchors are the joint's world point in both bodies' frames; its Rapier
+//!   angle is the difference of the two bodies' rotations;
+//! * a prismatic joint has its axis along the slide (PRR: the rail `u`; RPR: the leg `A → B`;
+//!   RRP: `−v`, from the block to the platform's joint) and its anchors on the slide's line, so
+//!   its Rapier coordinate, `(anchor₂ − anchor₁)·axis`, is the leg's slider coordinate `q_j`
+//!   (`s`, `ρ` or `s`) and the force on body 2 along the axis is the actuator force conjugate
+//!   to it.
+//!
+//! A guide's slider is a weightless body on a prismatic joint along the guide, held at δ(t) by
+//! a position motor; its own inertia is taken out of the measured guide force
+//! ([`super::chain_drive`]), since the analytic model has no slider. Rates that the rig starts
+//! with are directional central differences of `leg_pose` along the twist (an independent
+//! formulation of the velocity kinematics).
+
+use super::build::{add_platform, dynamic_body, physics_world, v, wrap_pi};
+use super::build::{Actuation, Body, GapJoint, LegRig, Rig};
+use nalgebra::{Vector2, Vector3};
+use pkm_model::chain::{self, Frame, LegPose};
+use pkm_model::error::Error;
+use pkm_model::mechanism::{Joint, Leg, LegKind, Mechanism};
+use pkm_scenario::SimulationSpec;
+use rapier2d_f64::prelude::*;
+
+/// Time step of the directional central differences of [`State`] (s).
+const RATE_STEP: f64 = 1e-6;
+
+/// The base joint (RRR, RPR, RRP) or rail origin (PRR) of `leg` with its guide at `offset`
+/// (m; ignored without a guide), eq. (10).
+pub(crate) fn base_at(leg: &Leg, offset: f64) -> Vector2<f64> {
+    match &leg.guide {
+        Some(g) => leg.base + g.direction * offset,
+        None => leg.base,
+    }
+}
+
+/// Every leg's pose at platform pose `pos` with leg `i`'s guide at `offsets[i]` (m).
+pub(crate) fn leg_poses(
+    model: &Mechanism,
+    pos: &Vector3<f64>,
+    offsets: &[f64],
+) -> Result<Vec<LegPose>, Error> {
+    model
+        .legs
+        .iter()
+        .enumerate()
+        .map(|(i, leg)| chain::leg_pose_from(i, leg, base_at(leg, offsets[i]), pos))
+        .collect()
+}
+
+/// Rotations of a leg's four chain bodies (rad): base (never turns), body 1, body 2, platform.
+fn chain_angles(lp: &LegPose, phi: f64) -> [f64; 4] {
+    [0.0, lp.bodies[0].angle, lp.bodies[1].angle, phi]
+}
+
+/// Rapier's coordinate of joint `j` of `leg` at pose `lp` (platform angle `phi`): the bodies'
+/// relative rotation (rad, wrapped to (−π, π]) for a revolute, `q_j` (m) for a prismatic.
+pub(crate) fn joint_coordinate(leg: &Leg, lp: &LegPose, phi: f64, j: usize) -> f64 {
+    match leg.kind.joints()[j] {
+        Joint::Revolute => {
+            let a = chain_angles(lp, phi);
+            wrap_pi(a[j + 1] - a[j])
+        }
+        Joint::Prismatic => lp.q[j],
+    }
+}
+
+/// Difference of two joint coordinates, a revolute's wrapped to (−π, π].
+pub(crate) fn coordinate_change(joint: Joint, from: f64, to: f64) -> f64 {
+    match joint {
+        Joint::Revolute => wrap_pi(to - from),
+        Joint::Prismatic => to - from,
+    }
+}
+
+/// One joint of a leg in the world at a pose: its type, the points that anchor it on its two
+/// bodies (the same point for a revolute) and a prismatic joint's axis.
+struct JointGeom {
+    joint: Joint,
+    p1: Vector2<f64>,
+    p2: Vector2<f64>,
+    axis: Vector2<f64>,
+}
+
+/// The three joints of `leg` at pose `lp` (see the module documentation for the axes).
+fn joint_geometry(leg: &Leg, lp: &LegPose) -> [JointGeom; 3] {
+    let [f1, f2] = lp.bodies;
+    let rev = |p: Vector2<f64>| JointGeom {
+        joint: Joint::Revolute,
+        p1: p,
+        p2: p,
+        axis: Vector2::zeros(),
+    };
+    let pri = |p1, p2, axis| JointGeom {
+        joint: Joint::Prismatic,
+        p1,
+        p2,
+        axis,
+    };
+    let (a, b) = (lp.base, lp.joint_b);
+    match leg.kind {
+        LegKind::Rrr => [rev(a), rev(f2.origin), rev(b)],
+        LegKind::Prr => [pri(a, f1.origin, f1.axis()), rev(f1.origin), rev(b)],
+        LegKind::Rpr => [rev(a), pri(a, b, f1.axis()), rev(b)],
+        LegKind::Rrp => [rev(a), rev(f2.origin), pri(f2.origin, b, -f2.axis())],
+    }
+}
+
+/// The mechanism's position and its directional central differences along a motion: enough
+/// for every body's velocity and every joint's rate at one instant.
+pub(crate) struct State {
+    /// Platform angle φ (rad).
+    phi: f64,
+    /// Every leg's pose.
+    pub poses: Vec<LegPose>,
+    /// At `t − h` and `t + h`, and their platform angles.
+    minus: (Vec<LegPose>, f64),
+    plus: (Vec<LegPose>, f64),
+}
+
+impl State {
+    /// The state at platform pose `pos` and twist `vel`, leg `i`'s guide at `offsets[i]` (m)
+    /// moving at `rates[i]` (m/s).
+    pub(crate) fn new(
+        model: &Mechanism,
+        pos: &Vector3<f64>,
+        vel: &Vector3<f64>,
+        offsets: &[f64],
+        rates: &[f64],
+    ) -> Result<State, Error> {
+        let h = RATE_STEP;
+        let shifted = |s: f64| -> Result<(Vec<LegPose>, f64), Error> {
+            let p = pos + vel * (s * h);
+            let d: Vec<f64> = offsets
+                .iter()
+                .zip(rates)
+                .map(|(o, r)| o + r * s * h)
+                .collect();
+            Ok((leg_poses(model, &p, &d)?, p.z))
+        };
+        Ok(State {
+            phi: pos.z,
+            poses: leg_poses(model, pos, offsets)?,
+            minus: shifted(-1.0)?,
+            plus: shifted(1.0)?,
+        })
+    }
+
+    /// Velocity (m/s) of the point `dist` along body `k` (0 or 1) of leg `i`, and the body's
+    /// angular rate (rad/s).
+    pub(crate) fn body_velocity(&self, i: usize, k: usize, dist: f64) -> (Vector2<f64>, f64) {
+        let (a, b) = (&self.minus.0[i].bodies[k], &self.plus.0[i].bodies[k]);
+        frame_rate(a, b, dist)
+    }
+
+    /// Rate of joint `j` of leg `i` (rad/s or m/s).
+    pub(crate) fn joint_rate(&self, leg: &Leg, i: usize, j: usize) -> f64 {
+        let a = joint_coordinate(leg, &self.minus.0[i], self.minus.1, j);
+        let b = joint_coordinate(leg, &self.plus.0[i], self.plus.1, j);
+        coordinate_change(leg.kind.joints()[j], a, b) / (2.0 * RATE_STEP)
+    }
+
+    /// The platform's angle (rad).
+    pub(crate) fn phi(&self) -> f64 {
+        self.phi
+    }
+}
+
+/// Velocity of the point `dist` along a body and its angular rate from its frames at `t − h`
+/// and `t + h`.
+fn frame_rate(a: &Frame, b: &Frame, dist: f64) -> (Vector2<f64>, f64) {
+    let h2 = 2.0 * RATE_STEP;
+    (
+        (b.point(dist) - a.point(dist)) / h2,
+        wrap_pi(b.angle - a.angle) / h2,
+    )
+}
+
+/// Row `∂q_j/∂(x, y, φ)` of the inverse Jacobian of joint `j` of leg `i` at pose `pos`, guide
+/// at `offset`, by central differences of `leg_pose`.
+pub(crate) fn joint_jacobian(
+    leg: &Leg,
+    i: usize,
+    pos: &Vector3<f64>,
+    offset: f64,
+    j: usize,
+) -> Result<Vector3<f64>, Error> {
+    let h = 1e-7;
+    let base = base_at(leg, offset);
+    let mut row = Vector3::zeros();
+    for c in 0..3 {
+        let mut dp = Vector3::zeros();
+        dp[c] = h;
+        let (pa, pb) = (pos - dp, pos + dp);
+        let a = joint_coordinate(leg, &chain::leg_pose_from(i, leg, base, &pa)?, pa.z, j);
+        let b = joint_coordinate(leg, &chain::leg_pose_from(i, leg, base, &pb)?, pb.z, j);
+        row[c] = coordinate_change(leg.kind.joints()[j], a, b) / (2.0 * h);
+    }
+    Ok(row)
+}
+
+/// The general-path rig: the common [`Rig`] (its [`LegRig`]s hold body 1 as `proximal`, body 2
+/// as `distal` and joint 0 as `base_joint`) and every leg's three chain joints.
+pub(crate) struct ChainRig {
+    pub rig: Rig,
+    /// Every leg's joints 0, 1, 2.
+    pub joints: Vec<[ImpulseJointHandle; 3]>,
+    /// Every leg's guide slider mass (kg; 0 without a guide).
+    pub slider_mass: Vec<f64>,
+}
+
+/// What [`build`] builds a general rig at, besides the mechanism.
+pub(crate) struct ChainSetup<'a> {
+    /// Positions and rates at the start (platform twist and guide rates half a step before
+    /// the first sample, see [`super::build::RigSetup::vel`]).
+    pub state: &'a State,
+    /// Platform pose and twist.
+    pub pose: Vector3<f64>,
+    pub vel: Vector3<f64>,
+    /// Every leg's guide offset δ (m) and rate (m/s); 0 without a guide.
+    pub offsets: &'a [f64],
+    pub rates: &'a [f64],
+    /// Every leg's motor target of its actuated joint (Rapier's coordinate).
+    pub targets: &'a [f64],
+    pub spec: &'a SimulationSpec,
+    pub dt: f64,
+    pub pgs_iterations: usize,
+    pub actuation: &'a [Actuation],
+}
+
+/// Builds the general rig of `model` at `setup`.
+pub(crate) fn build(model: &Mechanism, setup: &ChainSetup) -> ChainRig {
+    let mut world = physics_world(model, setup.spec, setup.dt, setup.pgs_iterations);
+    let ground = world.bodies.insert(RigidBodyBuilder::fixed().build());
+    let platform = add_platform(&mut world, model, &setup.pose, &setup.vel);
+    let mut cr = ChainRig {
+        rig: Rig {
+            world,
+            legs: Vec::with_capacity(model.n_legs()),
+            platform: platform.handle,
+            bodies: vec![platform],
+            gaps: Vec::new(),
+        },
+        joints: Vec::with_capacity(model.n_legs()),
+        slider_mass: vec![0.0; model.n_legs()],
+    };
+    for i in 0..model.n_legs() {
+        let act = setup.actuation.get(i).copied().unwrap_or(Actuation::Free);
+        add_leg(&mut cr, model, setup, ground, i, act);
+    }
+    cr
+}
+
+/// A placed body of a leg's chain: its handle and world pose (origin, rotation).
+#[derive(Clone, Copy)]
+struct Placed {
+    handle: RigidBodyHandle,
+    origin: Vector2<f64>,
+    angle: f64,
+}
+
+impl Placed {
+    /// World point `p` in the body's frame.
+    fn local(&self, p: Vector2<f64>) -> Vector {
+        v(rotate(-self.angle, p - self.origin))
+    }
+}
+
+fn rotate(phi: f64, x: Vector2<f64>) -> Vector2<f64> {
+    let (s, c) = phi.sin_cos();
+    Vector2::new(c * x.x - s * x.y, s * x.x + c * x.y)
+}
+
+/// Leg `i`: its base (ground or guide slider), its two bodies and its three joints.
+fn add_leg(
+    cr: &mut ChainRig,
+    model: &Mechanism,
+    setup: &ChainSetup,
+    ground: RigidBodyHandle,
+    i: usize,
+    act: Actuation,
+) {
+    let n = i + 1;
+    let leg = &model.legs[i];
+    let lp = &setup.state.poses[i];
+    let (base, guide_joint) = add_base(cr, model, setup, ground, i);
+    let mut chain = [base, base, base, base];
+    for (k, (f, link)) in lp
+        .bodies
+        .iter()
+        .zip([&leg.proximal, &leg.distal])
+        .enumerate()
+    {
+        let h = dynamic_body(
+            &mut cr.rig.world,
+            v(f.origin),
+            f.angle,
+            Vector::new(link.com, 0.0),
+            link.mass,
+            link.inertia,
+            1.0,
+        );
+        let (vg, w) = setup.state.body_velocity(i, k, link.com);
+        let b = &mut cr.rig.world.bodies[h];
+        b.set_linvel(v(vg), false);
+        b.set_angvel(w, false);
+        cr.rig.bodies.push(Body {
+            handle: h,
+            mass: link.mass,
+            inertia: link.inertia,
+        });
+        chain[k + 1] = Placed {
+            handle: h,
+            origin: f.origin,
+            angle: f.angle,
+        };
+    }
+    chain[3] = Placed {
+        handle: cr.rig.platform,
+        origin: Vector2::new(setup.pose.x, setup.pose.y),
+        angle: setup.pose.z,
+    };
+    let geom = joint_geometry(leg, lp);
+    let mut handles = Vec::with_capacity(3);
+    for (j, g) in geom.iter().enumerate() {
+        let motor =
+            (act == Actuation::Position && leg.actuated_joint == j).then(|| setup.targets[i]);
+        let h = add_joint(cr, (chain[j], chain[j + 1]), g, motor, setup.spec);
+        let kind = if g.joint == Joint::Prismatic {
+            'P'
+        } else {
+            'R'
+        };
+        cr.rig.gaps.push(GapJoint {
+            handle: h,
+            name: format!("leg {n} joint {} ({kind}, {})", j + 1, leg.kind.name()),
+            axis: (g.joint == Joint::Prismatic).then(|| v(rotate(-chain[j].angle, g.axis))),
+        });
+        handles.push(h);
+    }
+    let joints = [handles[0], handles[1], handles[2]];
+    cr.rig.legs.push(LegRig {
+        slider: guide_joint.map(|_| base.handle),
+        guide_joint,
+        guide_dir: leg.guide.as_ref().map_or(Vector::ZERO, |g| v(g.direction)),
+        proximal: chain[1].handle,
+        distal: chain[2].handle,
+        base_joint: joints[0],
+    });
+    cr.joints.push(joints);
+}
+
+/// Joint `g` between `b1` and `b2`, a position motor at `motor` when given.
+fn add_joint(
+    cr: &mut ChainRig,
+    (b1, b2): (Placed, Placed),
+    g: &JointGeom,
+    motor: Option<f64>,
+    spec: &SimulationSpec,
+) -> ImpulseJointHandle {
+    let k = spec.motor_stiffness;
+    let (a1, a2) = (b1.local(g.p1), b2.local(g.p2));
+    let data: GenericJoint = match g.joint {
+        Joint::Revolute => {
+            let mut jb = RevoluteJointBuilder::new()
+                .local_anchor1(a1)
+                .local_anchor2(a2);
+            if let Some(t) = motor {
+                jb = jb
+                    .motor_model(MotorModel::ForceBased)
+                    .motor_position(wrap_pi(t), k, 0.0);
+            }
+            jb.build().into()
+        }
+        Joint::Prismatic => {
+            let ax1 = v(rotate(-b1.angle, g.axis));
+            let ax2 = v(rotate(-b2.angle, g.axis));
+            let mut jb = PrismaticJointBuilder::new(ax1)
+                .local_axis2(ax2)
+                .local_anchor1(a1)
+                .local_anchor2(a2);
+            if let Some(t) = motor {
+                jb = jb
+                    .motor_model(MotorModel::ForceBased)
+                    .motor_position(t, k, 0.0);
+            }
+            jb.build().into()
+        }
+    };
+    cr.rig
+        .world
+        .impulse_joints
+        .insert(b1.handle, b2.handle, data, true)
+}
+
+/// Leg `i`'s base: the ground, or a weightless slider on a prismatic joint along the guide
+/// held at the guide's offset by a position motor (moving at the guide's rate).
+fn add_base(
+    cr: &mut ChainRig,
+    model: &Mechanism,
+    setup: &ChainSetup,
+    ground: RigidBodyHandle,
+    i: usize,
+) -> (Placed, Option<ImpulseJointHandle>) {
+    let leg = &model.legs[i];
+    let Some(g) = &leg.guide else {
+        let p = Placed {
+            handle: ground,
+            origin: Vector2::zeros(),
+            angle: 0.0,
+        };
+        return (p, None);
+    };
+    let spec = setup.spec;
+    let m = spec.slider_mass.unwrap_or(leg.proximal.mass);
+    let inertia = spec.slider_inertia.unwrap_or(leg.proximal.inertia);
+    let at = base_at(leg, setup.offsets[i]);
+    let s = dynamic_body(&mut cr.rig.world, v(at), 0.0, Vector::ZERO, m, inertia, 0.0);
+    cr.rig.world.bodies[s].set_linvel(v(g.direction * setup.rates[i]), false);
+    cr.rig.bodies.push(Body {
+        handle: s,
+        mass: m,
+        inertia,
+    });
+    cr.slider_mass[i] = m;
+    let joint = PrismaticJointBuilder::new(v(g.direction))
+        .local_anchor1(v(leg.base))
+        .local_anchor2(Vector::ZERO)
+        .motor_model(MotorModel::ForceBased)
+        .motor_position(setup.offsets[i], spec.motor_stiffness, 0.0)
+        .build();
+    let h = cr.rig.world.impulse_joints.insert(ground, s, joint, true);
+    cr.rig.gaps.push(GapJoint {
+        handle: h,
+        name: format!("guide {} (ground–slider)", i + 1),
+        axis: Some(v(g.direction)),
+    });
+    let p = Placed {
+        handle: s,
+        origin: at,
+        angle: 0.0,
+    };
+    (p, Some(h))
+}
+
+impl ChainRig {
+    fn joint(&self, h: ImpulseJointHandle) -> &ImpulseJoint {
+        self.rig
+            .world
+            .impulse_joints
+            .get(h)
+            .expect("joint handle created by this rig")
+    }
+
+    /// The Rapier coordinate of joint `j` of leg `i` now (rad or m).
+    pub(crate) fn coordinate(&self, i: usize, j: usize, joint: Joint) -> f64 {
+        let jt = self.joint(self.joints[i][j]);
+        let b1 = &self.rig.world.bodies[jt.body1()];
+        let b2 = &self.rig.world.bodies[jt.body2()];
+        let f1 = *b1.position() * jt.data.local_frame1;
+        let f2 = *b2.position() * jt.data.local_frame2;
+        match joint {
+            Joint::Revolute => wrap_pi(f2.rotation.angle() - f1.rotation.angle()),
+            Joint::Prismatic => {
+                let axis = f1.rotation.transform_vector(Vector::X);
+                (f2.translation - f1.translation).dot(axis)
+            }
+        }
+    }
+
+    /// Retargets the position motor of joint `j` of leg `i`.
+    pub(crate) fn set_target(&mut self, i: usize, j: usize, joint: Joint, target: f64, k: f64) {
+        let h = self.joints[i][j];
+        if let Some(jt) = self.rig.world.impulse_joints.get_mut(h, false) {
+            match joint {
+                Joint::Revolute => {
+                    jt.data
+                        .set_motor_position(JointAxis::AngX, wrap_pi(target), k, 0.0)
+                }
+                Joint::Prismatic => jt.data.set_motor_position(JointAxis::LinX, target, k, 0.0),
+            };
+        }
+    }
+
+    /// Retargets leg `i`'s guide motor at offset `delta` (m).
+    pub(crate) fn set_guide_target(&mut self, i: usize, delta: f64, k: f64) {
+        if let Some(h) = self.rig.legs[i].guide_joint {
+            if let Some(jt) = self.rig.world.impulse_joints.get_mut(h, false) {
+                jt.data.set_motor_position(JointAxis::LinX, delta, k, 0.0);
+            }
+        }
+    }
+
+    /// The effort of joint `j` of leg `i`'s motor during the last step: `−impulse / dt`, the
+    /// torque (N·m) or force (N) on body 2 conjugate to the joint's coordinate.
+    pub(crate) fn motor_effort(&self, i: usize, j: usize, joint: Joint, dt: f64) -> f64 {
+        let axis = match joint {
+            Joint::Revolute => JointAxis::AngX,
+            Joint::Prismatic => JointAxis::LinX,
+        };
+        -self.joint(self.joints[i][j]).data.motors[axis as usize].impulse / dt
+    }
+
+    /// Applies effort `e` to joint `j` of leg `i`: a torque `e` on body 2 and `−e` on body 1
+    /// (revolute), or a force `e` along the axis on body 2 and `−e` on body 1 at body 2's
+    /// anchor (prismatic: collinear, no net moment). Forces accumulate until
+    /// [`ChainRig::reset_efforts`].
+    pub(crate) fn apply_effort(&mut self, i: usize, j: usize, joint: Joint, e: f64) {
+        let jt = self.joint(self.joints[i][j]);
+        let (h1, h2) = (jt.body1(), jt.body2());
+        let b1 = &self.rig.world.bodies[h1];
+        let f1 = *b1.position() * jt.data.local_frame1;
+        let f2 = *self.rig.world.bodies[h2].position() * jt.data.local_frame2;
+        match joint {
+            Joint::Revolute => {
+                self.rig.world.bodies[h2].add_torque(e, false);
+                self.rig.world.bodies[h1].add_torque(-e, false);
+            }
+            Joint::Prismatic => {
+                let force = f1.rotation.transform_vector(Vector::X) * e;
+                let at = f2.translation;
+                self.rig.world.bodies[h2].add_force_at_point(force, at, false);
+                self.rig.world.bodies[h1].add_force_at_point(-force, at, false);
+            }
+        }
+    }
+
+    /// Clears every applied force and torque.
+    pub(crate) fn reset_efforts(&mut self) {
+        for b in &self.rig.bodies {
+            let rb = &mut self.rig.world.bodies[b.handle];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+        }
+    }
+
+    /// The guide motor's force on leg `i`'s slider during the last step (N), 0 without a guide.
+    pub(crate) fn guide_motor_force(&self, i: usize, dt: f64) -> f64 {
+        match self.rig.legs[i].guide_joint {
+            Some(h) => -self.joint(h).data.motors[JointAxis::LinX as usize].impulse / dt,
+            None => 0.0,
+        }
+    }
+}
