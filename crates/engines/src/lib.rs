@@ -8,5 +8,6 @@
 //! and the scenario as plain data and returns measurements, never verdicts.
 
 pub mod collision;
+pub mod kinds;
 pub mod multibody;
 pub mod simulation;

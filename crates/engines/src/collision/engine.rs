@@ -8,13 +8,14 @@
 //! [`body_pose`]).
 
 use super::shapes::Body;
+use crate::kinds::body_span;
 use nalgebra::Vector3;
 use parry2d_f64::math::{Pose, Vector};
 use parry2d_f64::query;
 use parry2d_f64::shape::SharedShape;
 use pkm_model::data::Data;
 use pkm_model::error::Error;
-use pkm_model::mechanism::Mechanism;
+use pkm_model::mechanism::{LegKind, Mechanism};
 use pkm_scenario::collision::{CollisionSpec, LinkShape};
 
 fn link_shape(spec: &CollisionSpec, length: f64, width: f64) -> SharedShape {
@@ -102,6 +103,9 @@ pub fn body_pose(data: &Data, pos: &Vector3<f64>, body: Body) -> Pose {
 pub struct EngineBodies {
     n: usize,
     shapes: Vec<SharedShape>,
+    /// For a mechanism that is not all RRR: every leg's two bodies' spans ([`body_span`]);
+    /// their poses then come from `Data::chain`.
+    spans: Option<Vec<[(f64, f64); 2]>>,
 }
 
 impl EngineBodies {
@@ -114,12 +118,31 @@ impl EngineBodies {
                 .into_iter()
                 .map(|b| body_shape(model, spec, b))
                 .collect(),
+            spans: (!super::shapes::all_rrr(model)).then(|| {
+                model
+                    .legs
+                    .iter()
+                    .map(|l| [body_span(l, 0), body_span(l, 1)])
+                    .collect()
+            }),
         }
     }
 
     /// World poses of every body at `pos` (after [`pkm_model::kinematics::position`] on `data`).
     pub fn fill_poses(&self, data: &Data, pos: &Vector3<f64>, out: &mut Vec<Pose>) {
         out.clear();
+        if let Some(spans) = &self.spans {
+            let frame = |i: usize, k: usize| {
+                let f = &data.chain[i].pose.bodies[k];
+                let (x0, x1) = spans[i][k];
+                let m = f.point(0.5 * (x0 + x1));
+                Pose::new(Vector::new(m.x, m.y), f.angle)
+            };
+            out.extend((0..self.n).map(|i| frame(i, 0)));
+            out.extend((0..self.n).map(|i| frame(i, 1)));
+            out.push(Pose::new(Vector::new(pos.x, pos.y), pos.z));
+            return;
+        }
         out.extend((0..=2 * self.n).map(|k| body_pose(data, pos, Body::from_index(k, self.n))));
     }
 
@@ -193,9 +216,19 @@ pub fn sensors(model: &Mechanism, spec: &CollisionSpec) -> Result<Vec<SensorSpec
         .into_iter()
         .map(|body| {
             let (memberships, filter) = super::shapes::collision_groups(spec, n, body.index(n))?;
+            // The shape's centre along the body's axis from its origin (the middle of its span).
             let half = match body {
-                Body::Proximal(i) => 0.5 * model.legs[i].proximal.length,
-                Body::Distal(i) => 0.5 * model.legs[i].distal.length,
+                Body::Proximal(i) if model.legs[i].kind == LegKind::Rrr => {
+                    0.5 * model.legs[i].proximal.length
+                }
+                Body::Distal(i) if model.legs[i].kind == LegKind::Rrr => {
+                    0.5 * model.legs[i].distal.length
+                }
+                Body::Proximal(i) | Body::Distal(i) => {
+                    let k = usize::from(matches!(body, Body::Distal(_)));
+                    let (x0, x1) = body_span(&model.legs[i], k);
+                    0.5 * (x0 + x1)
+                }
                 Body::Platform => 0.0,
             };
             Ok(SensorSpec {

@@ -8,9 +8,13 @@
 //! is not a body.
 
 use super::geometry::Rounded;
+use crate::kinds::body_segment;
+use nalgebra::Vector3;
+use pkm_model::chain;
 use pkm_model::data::Data;
 use pkm_model::error::Error;
-use pkm_model::mechanism::Mechanism;
+use pkm_model::kinematics::{self, Conditioning};
+use pkm_model::mechanism::{LegKind, Mechanism};
 use pkm_scenario::collision::{CollisionSpec, LinkShape};
 use std::fmt;
 
@@ -191,8 +195,55 @@ pub fn collision_groups(spec: &CollisionSpec, n: usize, k: usize) -> Result<(u32
     Ok((1 << k, filter))
 }
 
-/// Analytic shape of every body at the pose last given to [`pkm_model::kinematics::position`], in
-/// body index order.
+/// Whether every leg of `model` is an RRR leg: its joints then come from
+/// [`pkm_model::kinematics::position`] (into [`Data::legs`]); any other mechanism's from
+/// [`pkm_model::chain::leg_pose`] (into [`Data::chain`]), see [`position`].
+pub fn all_rrr(model: &Mechanism) -> bool {
+    model.legs.iter().all(|l| l.kind == LegKind::Rrr)
+}
+
+/// The mechanism's positions at platform pose `pos` for the collision layer: an all-RRR
+/// mechanism by [`pkm_model::kinematics::position`], any other by every leg's
+/// [`pkm_model::chain::leg_pose`] (its body frames into `data.chain[i].pose`).
+///
+/// Errors: [`Error::Unreachable`], or [`Error::Stroke`] for a slider outside its stroke (both
+/// are poses the mechanism cannot take, see [`cannot_reach`]).
+pub fn position(model: &Mechanism, data: &mut Data, pos: &Vector3<f64>) -> Result<(), Error> {
+    if all_rrr(model) {
+        return kinematics::position(model, data, pos);
+    }
+    data.check(model)?;
+    for (i, leg) in model.legs.iter().enumerate() {
+        data.chain[i].pose = chain::leg_pose(i, leg, pos)?;
+    }
+    Ok(())
+}
+
+/// Whether `e` says the pose cannot be taken (unreachable, or a slider past its stroke).
+pub fn cannot_reach(e: &Error) -> bool {
+    matches!(e, Error::Unreachable { .. } | Error::Stroke { .. })
+}
+
+/// Singularity measures at the pose last given to [`position`]:
+/// [`pkm_model::kinematics::conditioning`] for an all-RRR mechanism, [`crate::kinds::conditioning`]
+/// otherwise.
+///
+/// Errors: a pose next to the one given that leaves the workspace (the central differences).
+pub fn conditioning(
+    model: &Mechanism,
+    data: &Data,
+    pos: &Vector3<f64>,
+) -> Result<Conditioning, Error> {
+    if all_rrr(model) {
+        return Ok(kinematics::conditioning(model, data));
+    }
+    let poses: Vec<_> = data.chain.iter().map(|c| c.pose).collect();
+    crate::kinds::conditioning(model, &poses, pos)
+}
+
+/// Analytic shape of every body at the pose last given to [`position`], in body index order:
+/// each moving body a capsule or rounded rectangle over its span ([`crate::kinds::body_span`]), the platform
+/// its rounded hull.
 pub fn body_shapes(model: &Mechanism, spec: &CollisionSpec, data: &Data) -> Vec<Rounded> {
     let mut out = Vec::with_capacity(2 * model.n_legs() + 1);
     fill_body_shapes(model, spec, data, &mut out);
@@ -214,6 +265,20 @@ pub fn fill_body_shapes(
             end_margin,
         } => Rounded::rounded_rectangle(a, b, width, end_margin, corner_radius),
     };
+    if !all_rrr(model) {
+        let seg = |i: usize, k: usize| body_segment(&model.legs[i], &data.chain[i].pose, k);
+        for i in 0..model.n_legs() {
+            let (a, b) = seg(i, 0);
+            out.push(link(a, b, spec.proximal_width));
+        }
+        for i in 0..model.n_legs() {
+            let (a, b) = seg(i, 1);
+            out.push(link(a, b, spec.distal_width));
+        }
+        let joints: Vec<_> = data.chain.iter().map(|c| c.pose.joint_b).collect();
+        out.push(Rounded::polygon(&joints, spec.platform_margin));
+        return;
+    }
     for st in &data.legs {
         out.push(link(st.base, st.elbow, spec.proximal_width));
     }

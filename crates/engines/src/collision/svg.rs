@@ -11,8 +11,7 @@ use super::sweep::CollisionReport;
 use nalgebra::{Vector2, Vector3};
 use pkm_model::data::Data;
 use pkm_model::error::Error;
-use pkm_model::kinematics;
-use pkm_model::mechanism::Mechanism;
+use pkm_model::mechanism::{LegKind, Mechanism};
 use pkm_scenario::collision::CollisionSpec;
 use std::fmt::Write;
 
@@ -68,9 +67,10 @@ pub fn draw(
 ) -> Result<String, Error> {
     let n = model.n_legs();
     let mut data = Data::new(model);
-    kinematics::position(model, &mut data, pose)?;
+    shapes::position(model, &mut data, pose)?;
     let bodies = shapes::body_shapes(model, spec, &data);
-    let (lo, hi) = bounds(&data, spec, square);
+    let joints = leg_joints(model, &data);
+    let (lo, hi) = bounds(&joints, spec, square);
     let layers = layers_used(spec, n);
     let legend_h = 0.025 * (2 + layers.len()) as f64;
     let (w, h) = (hi.x - lo.x, hi.y - lo.y + legend_h);
@@ -104,8 +104,9 @@ pub fn draw(
             mm(b.y - a.y)
         );
     }
+    rails_svg(&mut out, model, &data, pose);
     bodies_svg(&mut out, &bodies, spec, n, highlight);
-    joints_svg(&mut out, &data, pose);
+    joints_svg(&mut out, &joints, pose);
     out.push_str("</g>\n</svg>\n");
     Ok(out)
 }
@@ -113,15 +114,15 @@ pub fn draw(
 /// Lower-left and upper-right corners of everything drawn (every joint and the square), padded
 /// by the widest link, the platform margin and 20 mm (m).
 fn bounds(
-    data: &Data,
+    joints: &[[Vector2<f64>; 3]],
     spec: &CollisionSpec,
     square: Option<(Vector2<f64>, Vector2<f64>)>,
 ) -> (Vector2<f64>, Vector2<f64>) {
     let mut lo = Vector2::new(f64::INFINITY, f64::INFINITY);
     let mut hi = -lo;
     let grow = spec.proximal_width.max(spec.distal_width) + spec.platform_margin;
-    for st in &data.legs {
-        for p in [st.base, st.elbow, st.joint_b] {
+    for leg in joints {
+        for &p in leg {
             lo = lo.inf(&p);
             hi = hi.sup(&p);
         }
@@ -199,18 +200,18 @@ fn bodies_svg(
 
 /// The joints: a black square at each base revolute, white circles at the elbows and platform
 /// revolutes, and a dot at the platform's reference point.
-fn joints_svg(out: &mut String, data: &Data, pose: &Vector3<f64>) {
-    for st in &data.legs {
+fn joints_svg(out: &mut String, joints: &[[Vector2<f64>; 3]], pose: &Vector3<f64>) {
+    for &[base, elbow, joint_b] in joints {
         let s = 0.008;
         let _ = writeln!(
             out,
             r#"<rect x="{}" y="{}" width="{}" height="{}" fill="black"/>"#,
-            mm(st.base.x - 0.5 * s),
-            mm(st.base.y - 0.5 * s),
+            mm(base.x - 0.5 * s),
+            mm(base.y - 0.5 * s),
             mm(s),
             mm(s)
         );
-        for p in [st.elbow, st.joint_b] {
+        for p in [elbow, joint_b] {
             let _ = writeln!(
                 out,
                 r#"<circle cx="{}" cy="{}" r="{}" fill="white" stroke="black" stroke-width="0.8"/>"#,
@@ -227,6 +228,51 @@ fn joints_svg(out: &mut String, data: &Data, pose: &Vector3<f64>) {
         mm(pose.y),
         mm(0.002)
     );
+}
+
+/// Every leg's base joint, middle joint and platform joint at the pose last given to
+/// [`shapes::position`] (RRR: `A_i`, `M_i`, `B_i`; other kinds: [`crate::kinds::joint_points`]).
+fn leg_joints(model: &Mechanism, data: &Data) -> Vec<[Vector2<f64>; 3]> {
+    if shapes::all_rrr(model) {
+        return data
+            .legs
+            .iter()
+            .map(|st| [st.base, st.elbow, st.joint_b])
+            .collect();
+    }
+    data.chain
+        .iter()
+        .map(|c| crate::kinds::joint_points(&c.pose))
+        .collect()
+}
+
+/// The rails of the prismatic joints, as thick grey lines over the stroke: a PRR's on the
+/// ground through `A⁰` (the carriage's full travel, ends included), an RRP's on the platform
+/// through `B` along `R(φ)v̄`. Nothing for RRR and RPR legs (an RPR's slide is its cylinder).
+fn rails_svg(out: &mut String, model: &Mechanism, data: &Data, pose: &Vector3<f64>) {
+    for (leg, c) in model.legs.iter().zip(&data.chain) {
+        let Some(sl) = &leg.slider else { continue };
+        let (lo, hi) = sl.stroke;
+        let (origin, dir, half) = match leg.kind {
+            LegKind::Prr => (c.pose.base, sl.direction, 0.5 * leg.proximal.length),
+            LegKind::Rrp => {
+                let (s, co) = pose.z.sin_cos();
+                let d = sl.direction;
+                let v = Vector2::new(co * d.x - s * d.y, s * d.x + co * d.y);
+                (c.pose.joint_b, v, 0.5 * leg.distal.length)
+            }
+            LegKind::Rrr | LegKind::Rpr => continue,
+        };
+        let (a, b) = (origin + dir * (lo - half), origin + dir * (hi + half));
+        let _ = writeln!(
+            out,
+            r##"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#999" stroke-width="3" stroke-linecap="square"/>"##,
+            mm(a.x),
+            mm(a.y),
+            mm(b.x),
+            mm(b.y)
+        );
+    }
 }
 
 fn layers_used(spec: &CollisionSpec, n: usize) -> Vec<u32> {

@@ -14,7 +14,6 @@ use nalgebra::{Vector2, Vector3};
 use parry2d_f64::math::Pose;
 use pkm_model::data::Data;
 use pkm_model::error::Error;
-use pkm_model::kinematics;
 use pkm_model::mechanism::Mechanism;
 use pkm_scenario::collision::CollisionSpec;
 use pkm_scenario::{Scenario, TrajectorySpec};
@@ -392,15 +391,15 @@ fn sample_position(
 ) -> Result<(), Error> {
     let spec = ctx.spec;
     let pos = Vector3::new(p.x, p.y, row.phi);
-    match kinematics::position(ctx.model, &mut s.data, &pos) {
+    match shapes::position(ctx.model, &mut s.data, &pos) {
         Ok(()) => {}
-        Err(Error::Unreachable { .. }) => {
+        Err(e) if shapes::cannot_reach(&e) => {
             row.unreachable += 1;
             return Ok(());
         }
         Err(e) => return Err(e),
     }
-    let c = kinematics::conditioning(ctx.model, &s.data);
+    let c = shapes::conditioning(ctx.model, &s.data, &pos)?;
     if c.leg < spec.min_leg_measure || c.parallel < spec.min_parallel_measure {
         row.singular += 1;
     }

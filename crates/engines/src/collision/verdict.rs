@@ -25,7 +25,6 @@ use super::sweep::MAX_ASSIGNMENTS;
 use nalgebra::{Vector2, Vector3};
 use pkm_model::data::Data;
 use pkm_model::error::Error;
-use pkm_model::kinematics;
 use pkm_model::mechanism::Mechanism;
 use pkm_scenario::collision::CollisionSpec;
 
@@ -128,9 +127,9 @@ impl Overlaps {
         let mut boxes = Vec::with_capacity(2 * n + 1);
         for pos in poses {
             self.poses += 1;
-            match kinematics::position(model, &mut data, pos) {
+            match shapes::position(model, &mut data, pos) {
                 Ok(()) => {}
-                Err(Error::Unreachable { .. }) => {
+                Err(e) if shapes::cannot_reach(&e) => {
                     self.unreachable += 1;
                     continue;
                 }

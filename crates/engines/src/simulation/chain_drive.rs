@@ -147,7 +147,8 @@ fn kinematic_reference(
     for (i, leg) in model.legs.iter().enumerate() {
         if leg.actuated {
             rate[i] = s.joint_rate(leg, i, leg.actuated_joint);
-            j_act[i] = chain_rig::joint_jacobian(leg, i, &m.pos, offsets[i], leg.actuated_joint)?;
+            let base = chain_rig::base_at(leg, offsets[i]);
+            j_act[i] = crate::kinds::joint_jacobian(leg, i, &m.pos, base, leg.actuated_joint)?;
         }
     }
     Ok((s, rate, j_act))

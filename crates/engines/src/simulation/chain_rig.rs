@@ -23,8 +23,9 @@
 
 use super::build::{add_platform, dynamic_body, physics_world, v, wrap_pi};
 use super::build::{Actuation, Body, GapJoint, LegRig, Rig};
+pub(crate) use crate::kinds::{base_at, coordinate_change, joint_coordinate, leg_poses};
 use nalgebra::{Vector2, Vector3};
-use pkm_model::chain::{self, Frame, LegPose};
+use pkm_model::chain::{Frame, LegPose};
 use pkm_model::error::Error;
 use pkm_model::mechanism::{Joint, Leg, LegKind, Mechanism};
 use pkm_scenario::SimulationSpec;
@@ -32,54 +33,6 @@ use rapier2d_f64::prelude::*;
 
 /// Time step of the directional central differences of [`State`] (s).
 const RATE_STEP: f64 = 1e-6;
-
-/// The base joint (RRR, RPR, RRP) or rail origin (PRR) of `leg` with its guide at `offset`
-/// (m; ignored without a guide), eq. (10).
-pub(crate) fn base_at(leg: &Leg, offset: f64) -> Vector2<f64> {
-    match &leg.guide {
-        Some(g) => leg.base + g.direction * offset,
-        None => leg.base,
-    }
-}
-
-/// Every leg's pose at platform pose `pos` with leg `i`'s guide at `offsets[i]` (m).
-pub(crate) fn leg_poses(
-    model: &Mechanism,
-    pos: &Vector3<f64>,
-    offsets: &[f64],
-) -> Result<Vec<LegPose>, Error> {
-    model
-        .legs
-        .iter()
-        .enumerate()
-        .map(|(i, leg)| chain::leg_pose_from(i, leg, base_at(leg, offsets[i]), pos))
-        .collect()
-}
-
-/// Rotations of a leg's four chain bodies (rad): base (never turns), body 1, body 2, platform.
-fn chain_angles(lp: &LegPose, phi: f64) -> [f64; 4] {
-    [0.0, lp.bodies[0].angle, lp.bodies[1].angle, phi]
-}
-
-/// Rapier's coordinate of joint `j` of `leg` at pose `lp` (platform angle `phi`): the bodies'
-/// relative rotation (rad, wrapped to (−π, π]) for a revolute, `q_j` (m) for a prismatic.
-pub(crate) fn joint_coordinate(leg: &Leg, lp: &LegPose, phi: f64, j: usize) -> f64 {
-    match leg.kind.joints()[j] {
-        Joint::Revolute => {
-            let a = chain_angles(lp, phi);
-            wrap_pi(a[j + 1] - a[j])
-        }
-        Joint::Prismatic => lp.q[j],
-    }
-}
-
-/// Difference of two joint coordinates, a revolute's wrapped to (−π, π].
-pub(crate) fn coordinate_change(joint: Joint, from: f64, to: f64) -> f64 {
-    match joint {
-        Joint::Revolute => wrap_pi(to - from),
-        Joint::Prismatic => to - from,
-    }
-}
 
 /// One joint of a leg in the world at a pose: its type, the points that anchor it on its two
 /// bodies (the same point for a revolute) and a prismatic joint's axis.
@@ -182,29 +135,6 @@ fn frame_rate(a: &Frame, b: &Frame, dist: f64) -> (Vector2<f64>, f64) {
         (b.point(dist) - a.point(dist)) / h2,
         wrap_pi(b.angle - a.angle) / h2,
     )
-}
-
-/// Row `∂q_j/∂(x, y, φ)` of the inverse Jacobian of joint `j` of leg `i` at pose `pos`, guide
-/// at `offset`, by central differences of `leg_pose`.
-pub(crate) fn joint_jacobian(
-    leg: &Leg,
-    i: usize,
-    pos: &Vector3<f64>,
-    offset: f64,
-    j: usize,
-) -> Result<Vector3<f64>, Error> {
-    let h = 1e-7;
-    let base = base_at(leg, offset);
-    let mut row = Vector3::zeros();
-    for c in 0..3 {
-        let mut dp = Vector3::zeros();
-        dp[c] = h;
-        let (pa, pb) = (pos - dp, pos + dp);
-        let a = joint_coordinate(leg, &chain::leg_pose_from(i, leg, base, &pa)?, pa.z, j);
-        let b = joint_coordinate(leg, &chain::leg_pose_from(i, leg, base, &pb)?, pb.z, j);
-        row[c] = coordinate_change(leg.kind.joints()[j], a, b) / (2.0 * h);
-    }
-    Ok(row)
 }
 
 /// The general-path rig: the common [`Rig`] (its [`LegRig`]s hold body 1 as `proximal`, body 2

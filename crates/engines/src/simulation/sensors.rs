@@ -19,7 +19,6 @@ use crate::collision::shapes::{self, Pair};
 use nalgebra::Vector3;
 use pkm_model::data::Data;
 use pkm_model::error::{At, Error};
-use pkm_model::kinematics;
 use pkm_model::mechanism::Mechanism;
 use pkm_scenario::collision::CollisionSpec;
 use pkm_scenario::Scenario;
@@ -123,7 +122,7 @@ pub fn compare(
     for s in steps {
         let here = contacts_at(contacts, &mut j, s.index);
         let pose = Vector3::new(s.pose[0], s.pose[1], s.pose[2]);
-        kinematics::position(model, &mut data, &pose).map_err(|e| {
+        shapes::position(model, &mut data, &pose).map_err(|e| {
             e.at(At {
                 index: s.index,
                 time: s.time,
