@@ -3,7 +3,7 @@
 //! place bodies from [`pkm_model::chain::leg_pose`].
 //!
 //! A leg's four chain bodies are its base (the ground, or a guide's slider: it never turns),
-//! its two moving bodies (the [`Frame`]s of `leg_pose`) and the platform. A joint's coordinate
+//! its two moving bodies (the [`pkm_model::chain::Frame`]s of `leg_pose`) and the platform. A joint's coordinate
 //! as Rapier reads it is the relative rotation of its two bodies (revolute, rad) or the slider
 //! coordinate `q_j` (prismatic, m).
 

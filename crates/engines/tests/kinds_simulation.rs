@@ -246,3 +246,124 @@ fn rrr_on_the_general_rig_measures_what_the_rrr_rig_measures() {
     }
     assert_eq!(checked, n * model.n_legs());
 }
+
+/// A 3RPR: three telescopic legs from a triangle of base revolutes to a smaller platform
+/// triangle, each actuated at its prismatic joint, under gravity.
+fn triangle_3rpr() -> Mechanism {
+    let cylinder = link(0.3, 1.0, 0.15, 0.008);
+    let rod = link(0.3, 0.5, 0.15, 0.004);
+    let slider = Slider {
+        direction: Vector2::zeros(),
+        stroke: (0.2, 0.9),
+    };
+    let at = |r: f64, deg: f64| {
+        let a = deg.to_radians();
+        Vector2::new(r * a.cos(), r * a.sin())
+    };
+    let legs = [90.0, 210.0, 330.0]
+        .into_iter()
+        .map(|d| {
+            Leg::new(at(0.5, d), at(0.1, d + 20.0), cylinder.clone(), rod.clone())
+                .kind(LegKind::Rpr, Some(slider.clone()))
+                .actuated_joint(1)
+        })
+        .collect();
+    let platform = Platform {
+        mass: 1.5,
+        inertia: 0.01,
+        com: Vector2::new(0.005, 0.0),
+    };
+    Mechanism::new("triangle 3RPR", legs, platform, Vector2::new(0.0, -G)).expect("valid 3RPR")
+}
+
+/// Measured efforts of a motion-driven run of `model` from `a` to `b` (quintic, 0.5 s) against
+/// the general path's inverse dynamics: every actuator scored on the interior samples within
+/// the torque tolerance; returns the worst relative max error.
+fn efforts_follow_the_general_path(model: &Mechanism, a: Vector3<f64>, b: Vector3<f64>) -> f64 {
+    let dt = 1e-3;
+    let traj = Trajectory::through(&[a, b], &[0.5], Profile::Quintic, dt).expect("trajectory");
+    let spec = SimulationSpec::default();
+    let run = RunBuilder::new(model, &traj, &spec)
+        .scenario(&model.name)
+        .run()
+        .expect("motion-driven run");
+    let mut worst = 0.0_f64;
+    let mut scored = 0;
+    for (i, st) in run.summary.torque.iter().enumerate() {
+        let st = st.as_ref().expect("every leg is position-driven");
+        assert!(st.peak > 0.1, "leg {}: peak effort {}", i + 1, st.peak);
+        assert!(
+            st.rel_max <= spec.torque_rel_max,
+            "{}: leg {}: rel max {:e} at {} s",
+            model.name,
+            i + 1,
+            st.rel_max,
+            st.max_at
+        );
+        worst = worst.max(st.rel_max);
+        scored += st.scored;
+    }
+    assert!(scored >= 3 * 400, "{scored} samples scored");
+    let ke = &run.summary.kinetic_energy;
+    assert!(
+        ke.rel_max <= spec.kinetic_energy_rel,
+        "kinetic energy {ke:?}"
+    );
+    worst
+}
+
+#[test]
+fn prr_slider_forces_follow_the_general_inverse_dynamics() {
+    let w = efforts_follow_the_general_path(
+        &vertical_3prr(),
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(0.02, 0.03, 0.05),
+    );
+    assert!(w > 0.0, "3PRR: {w}");
+}
+
+#[test]
+fn rpr_leg_forces_follow_the_general_inverse_dynamics() {
+    let w = efforts_follow_the_general_path(
+        &triangle_3rpr(),
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(0.03, -0.02, 0.1),
+    );
+    assert!(w > 0.0, "3RPR: {w}");
+}
+
+/// The (P)RRR scenario with its guide moved along δ(t) over two seconds, of which the first is simulated: the slider's
+/// motor follows the profile and the measured guide force and torques agree with the general
+/// path's inverse dynamics with the guide moving.
+#[test]
+fn a_moving_guide_force_follows_the_general_inverse_dynamics() {
+    let sc = bundled("prrr_2rrr");
+    let model = &sc.mechanism;
+    let traj = pkm_engines::simulation::trajectory(&sc).expect("trajectory");
+    let spec = &sc.simulation;
+    let offsets = model.guide_offsets();
+    assert!(!offsets.is_empty(), "the scenario has a guide");
+    let profiles: Vec<GuideProfile> = offsets
+        .iter()
+        .map(|&d| {
+            GuideProfile::new(vec![0.0, 0.5, 1.0], vec![d, d + 0.02, d], 2.0).expect("profile")
+        })
+        .collect();
+    let n = 1000.min(traj.n_samples());
+    let run = RunBuilder::new(model, &traj, spec)
+        .samples(n)
+        .guide_profiles(profiles)
+        .run()
+        .expect("moving-guide run");
+    let mut checked = 0;
+    for g in run.summary.guide.iter().flatten() {
+        assert!(g.peak > 0.1 && g.scored > 500, "{g:?}");
+        assert!(g.rel_max <= spec.guide_force_rel_max, "guide force {g:?}");
+        checked += 1;
+    }
+    for t in run.summary.torque.iter().flatten() {
+        assert!(t.rel_max <= spec.torque_rel_max, "torque {t:?}");
+        checked += 1;
+    }
+    assert_eq!(checked, model.n_guides() + model.actuated_legs().count());
+}

@@ -1,4 +1,4 @@
-//! Driving the general rig ([`super::chain_rig`]) along a trajectory: mechanisms with legs of
+//! Driving the general rig (`chain_rig`: bodies and joints from `chain::leg_pose`) along a trajectory: mechanisms with legs of
 //! any kind, actuated at any joint, and guides held or moving along δ(t).
 //!
 //! The conventions are [`super::drive`]'s: before the step `t_n → t_{n+1}` every position
@@ -132,13 +132,16 @@ fn rotate(phi: f64, x: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(c * x.x - s * x.y, s * x.x + c * x.y)
 }
 
+/// The state, every leg's actuated-joint rate and its inverse-Jacobian row.
+type KinematicReference = (State, Vec<f64>, Vec<Vector3<f64>>);
+
 /// Positions, rates and actuated-joint Jacobian rows of the analytic model at motion `m`
 /// with guides `g`.
 fn kinematic_reference(
     model: &Mechanism,
     m: &Motion,
     g: &[GuideMotion],
-) -> Result<(State, Vec<f64>, Vec<Vector3<f64>>), Error> {
+) -> Result<KinematicReference, Error> {
     let offsets: Vec<f64> = g.iter().map(|x| x.offset).collect();
     let rates: Vec<f64> = g.iter().map(|x| x.rate).collect();
     let s = State::new(model, &m.pos, &m.vel, &offsets, &rates)?;
@@ -362,6 +365,10 @@ fn initial_rig(
     Ok((chain_rig::build(model, &setup), half_rates))
 }
 
+/// Body 1 and body 2 angles of every leg (rad), the largest gap (m) and its joint, the pose
+/// error (m) and the platform pose.
+type PoseMeasures = (Vec<f64>, Vec<f64>, f64, usize, f64, [f64; 3]);
+
 /// A general run in progress.
 struct Stepper<'a> {
     model: &'a Mechanism,
@@ -435,11 +442,7 @@ impl<'a> Stepper<'a> {
     }
 
     /// Body angles, largest gap and pose error at `time`; beyond their bounds, a divergence.
-    fn pose(
-        &self,
-        a: &Sample,
-        time: f64,
-    ) -> Result<(Vec<f64>, Vec<f64>, f64, usize, f64, [f64; 3]), Error> {
+    fn pose(&self, a: &Sample, time: f64) -> Result<PoseMeasures, Error> {
         let rig = &self.cr.rig;
         let spec = self.spec;
         let theta = rig

@@ -41,7 +41,7 @@
 //! [`SimulationSpec`]) stops with [`Error::Diverged`] naming the scenario, time and quantity.
 
 pub mod build;
-mod chain_drive;
+pub mod chain_drive;
 mod chain_rig;
 mod colliders;
 pub mod drive;
@@ -234,6 +234,14 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
     let n_open = samples_for(spec.open_loop_horizon, dt).min(n);
     let mut kinds = vec![(RunKind::MotionDriven, n)];
     let mut skipped = Vec::new();
+    if !model.is_base_actuated_rrr() && !rotations(model).is_empty() {
+        return Err(Error::Invalid(format!(
+            "scenario `{}`: redundancy-split runs are built for base-actuated RRR legs only, and \
+             this mechanism has {} actuators on legs of other kinds",
+            scenario.name,
+            model.actuated_legs().count()
+        )));
+    }
     for fed in rotations(model) {
         // Below this the three motors cannot hold the platform (threshold of `Data`'s default
         // parallel check, with margin).
