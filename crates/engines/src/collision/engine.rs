@@ -79,7 +79,8 @@ pub fn body_shape(model: &Mechanism, spec: &CollisionSpec, body: Body) -> Shared
 }
 
 /// World pose of `body`'s frame at the platform pose `pos = (x, y, φ)`, from the joints of the
-/// last [`pkm_model::kinematics::position`] call on `data` at that pose.
+/// last [`pkm_model::kinematics::position`] call on `data` at that pose: all-RRR mechanisms
+/// only ([`EngineBodies::fill_poses`] places the bodies of every kind).
 pub fn body_pose(data: &Data, pos: &Vector3<f64>, body: Body) -> Pose {
     let link = |a: nalgebra::Vector2<f64>, e: nalgebra::Vector2<f64>, half: f64| {
         let m = a + e * half;
@@ -128,7 +129,8 @@ impl EngineBodies {
         }
     }
 
-    /// World poses of every body at `pos` (after [`pkm_model::kinematics::position`] on `data`).
+    /// World poses of every body at `pos` (after [`super::shapes::position`] on `data`: a
+    /// link's frame at its span's middle, x along its axis; the platform frame).
     pub fn fill_poses(&self, data: &Data, pos: &Vector3<f64>, out: &mut Vec<Pose>) {
         out.clear();
         if let Some(spans) = &self.spans {

@@ -210,8 +210,10 @@ impl<'a> RunBuilder<'a> {
         self
     }
 
-    /// A given split of the joint torques (N·m; one vector per sample, one entry per leg, at
-    /// least as many samples as the run) in place of the analytic model's minimum-norm split:
+    /// A given split of the actuator efforts (N·m for a revolute, N for a prismatic actuator;
+    /// one vector per sample, one entry per leg, at least as many samples as the run) in place
+    /// of the analytic model's minimum-norm split (on the general path, in place of
+    /// [`pkm_model::chain::inverse_dynamics`]'s efforts):
     /// fed joints are given these torques, and the run's analytic torques and powers (what it is
     /// scored against) are these. The platform motion is the model's; a mechanism with guides is
     /// refused (its guide forces depend on the split).

@@ -22,22 +22,26 @@ pub struct Step {
     pub time: f64,
     /// Whether the sample is a segment-boundary sample (within the configured half-width).
     pub boundary: bool,
-    /// Analytic actuator torque of every leg (N·m; 0 for unactuated legs), eq. (13).
+    /// Analytic actuator effort of every leg, eq. (13): a torque (N·m) for an actuated
+    /// revolute, a force (N) for an actuated prismatic joint; 0 for unactuated legs.
     pub tau_analytic: Vec<f64>,
-    /// Measured torque of every leg (N·m): the motor's for a position-driven joint, the applied
-    /// one for a torque-driven joint, 0 for a free joint.
+    /// Measured effort of every leg (N·m or N, as [`Step::tau_analytic`]): the motor's for a
+    /// position-driven joint, the applied one for a torque-driven joint, 0 for a free joint.
     pub tau_measured: Vec<f64>,
     /// Analytic guide force of every leg (N; 0 without a guide).
     pub guide_analytic: Vec<f64>,
-    /// Measured guide-motor force of every leg (N; 0 without a guide).
+    /// Measured guide-motor force of every leg (N; 0 without a guide); with a moving guide, the
+    /// slider's own inertia force is taken out (the force the guide applies to the leg).
     pub guide_measured: Vec<f64>,
-    /// Measured proximal angles θ_i (rad, absolute, in (−π, π]).
+    /// Measured proximal angles θ_i (rad, absolute, in (−π, π]); for legs of other kinds the
+    /// axis angle of the leg's body 1 ([`pkm_model::mechanism::LegKind`]'s table).
     pub theta: Vec<f64>,
-    /// Measured distal angles β_i (rad).
+    /// Measured distal angles β_i (rad); for legs of other kinds the axis angle of body 2.
     pub beta: Vec<f64>,
-    /// Measured proximal joint rates θ̇_i (rad/s).
+    /// Measured rate of every leg's actuated joint (θ̇_i for a base-actuated RRR leg; rad/s,
+    /// or m/s for a prismatic joint; 0 for unactuated legs on the general path).
     pub theta_dot: Vec<f64>,
-    /// Analytic proximal joint rates θ̇_i (rad/s).
+    /// Analytic rate of every leg's actuated joint (rad/s or m/s).
     pub theta_dot_analytic: Vec<f64>,
     /// Largest joint gap at this sample (m).
     pub closure_gap: f64,
@@ -47,7 +51,8 @@ pub struct Step {
     pub pose_error: f64,
     /// Simulated platform pose `(x, y, φ)` at `t_n` (m, m, rad; φ in (−π, π]).
     pub pose: [f64; 3],
-    /// Analytic platform wrench `w = Ωᵀp` (N, N, N·m), eq. (13).
+    /// Analytic platform wrench `w = Ωᵀp` (N, N, N·m), eq. (13); on the general path
+    /// `Σ J_a,iᵀ τ_i` of the analytic efforts.
     pub wrench_analytic: [f64; 3],
     /// Platform wrench of the measured torques, `J⁻ᵀ τ_measured` (analytic Jacobian).
     pub wrench_measured: [f64; 3],

@@ -37,6 +37,14 @@
 //!   prescribed trajectory over a short horizon measures how well the analytic torques
 //!   *produce* the motion (the converse of the motion-driven check).
 //!
+//! # Legs of any kind
+//! A mechanism that is not all base-actuated RRR legs (PRR, RPR, RRP legs, an actuator on
+//! another joint), or a run given guide profiles δ(t) ([`RunBuilder::guide_profiles`]), runs on
+//! the general rig ([`chain_drive`]): bodies and joints from [`pkm_model::chain::leg_pose`],
+//! prismatic joints with position motors whose `−impulse/dt` is the slider force (N), reported
+//! in the same effort series as the torques; motion-driven and torque-driven runs (redundancy
+//! splits are refused). The paper's RRR rig above is unchanged.
+//!
 //! A run that diverges (a NaN, a joint gap or pose error beyond the bounds of
 //! [`SimulationSpec`]) stops with [`Error::Diverged`] naming the scenario, time and quantity.
 
@@ -100,7 +108,7 @@ impl RunKind {
 pub struct Run {
     /// What drove it.
     pub kind: RunKind,
-    /// How each leg's base revolute was driven.
+    /// How each leg's actuated joint was driven.
     pub actuation: Vec<Actuation>,
     /// Time step (s).
     pub dt: f64,
