@@ -37,10 +37,20 @@
 //!   prescribed trajectory over a short horizon measures how well the analytic torques
 //!   *produce* the motion (the converse of the motion-driven check).
 //!
+//! # Legs of any kind
+//! A mechanism that is not all base-actuated RRR legs (PRR, RPR, RRP legs, an actuator on
+//! another joint), or a run given guide profiles δ(t) ([`RunBuilder::guide_profiles`]), runs on
+//! the general rig ([`chain_drive`]): bodies and joints from [`pkm_model::chain::leg_pose`],
+//! prismatic joints with position motors whose `−impulse/dt` is the slider force (N), reported
+//! in the same effort series as the torques; motion-driven and torque-driven runs (redundancy
+//! splits are refused). The paper's RRR rig above is unchanged.
+//!
 //! A run that diverges (a NaN, a joint gap or pose error beyond the bounds of
 //! [`SimulationSpec`]) stops with [`Error::Diverged`] naming the scenario, time and quantity.
 
 pub mod build;
+pub mod chain_drive;
+mod chain_rig;
 mod colliders;
 pub mod drive;
 pub mod link;
@@ -98,7 +108,7 @@ impl RunKind {
 pub struct Run {
     /// What drove it.
     pub kind: RunKind,
-    /// How each leg's base revolute was driven.
+    /// How each leg's actuated joint was driven.
     pub actuation: Vec<Actuation>,
     /// Time step (s).
     pub dt: f64,
@@ -232,6 +242,14 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
     let n_open = samples_for(spec.open_loop_horizon, dt).min(n);
     let mut kinds = vec![(RunKind::MotionDriven, n)];
     let mut skipped = Vec::new();
+    if !model.is_base_actuated_rrr() && !rotations(model).is_empty() {
+        return Err(Error::Invalid(format!(
+            "scenario `{}`: redundancy-split runs are built for base-actuated RRR legs only, and \
+             this mechanism has {} actuators on legs of other kinds",
+            scenario.name,
+            model.actuated_legs().count()
+        )));
+    }
     for fed in rotations(model) {
         // Below this the three motors cannot hold the platform (threshold of `Data`'s default
         // parallel check, with margin).
