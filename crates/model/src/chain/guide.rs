@@ -89,7 +89,7 @@ impl GuideProfile {
         self.offsets.iter().all(|&d| d == self.offsets[0])
     }
 
-    /// δ, δ̇, δ̈ at time `t` (s), clamped to `[0, T]` (held at the end offsets outside it).
+    /// δ, δ̇, δ̈ at time `t` (s); before 0 and after `T` the guide is held at its end offsets.
     pub fn eval(&self, t: f64) -> GuideMotion {
         let u = (t / self.duration).clamp(0.0, 1.0);
         let k = match self.knots.iter().rposition(|&x| x <= u) {
@@ -105,7 +105,9 @@ impl GuideProfile {
         let value = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
         let slope = (y1 - y0) / h + ((1.0 - 3.0 * a * a) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
         let curv = a * m0 + b * m1;
-        let inside = t > 0.0 && t < self.duration;
+        // On [0, T] the spline's own rate and acceleration (its rate is zero at both ends by
+        // construction, its acceleration generally not); outside it the guide is held.
+        let inside = (0.0..=self.duration).contains(&t);
         let td = 1.0 / self.duration;
         GuideMotion {
             offset: value,
