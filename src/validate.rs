@@ -771,6 +771,8 @@ fn assemble(
             scenario: sc,
             grid_best: best_cell(&raw.ok[k], sc.accounting),
             searches,
+            cells: &raw.ok[k],
+            collision: raw.collided[k].as_ref().ok(),
         })
         .collect();
     report

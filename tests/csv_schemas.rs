@@ -63,7 +63,7 @@ fn energy_maps_and_profiles_are_long_with_units() {
         };
         let phi = number(phi, &name);
         let (head, rows) = read(&p);
-        assert_eq!(head, ["phi_deg", "x_m", "y_m", "mean_sample_energy_j"]);
+        assert_eq!(head, ["phi_deg", "x_m", "y_m", "mean_power_w"]);
         assert!(!rows.is_empty(), "{name}");
         for r in &rows {
             assert!(
@@ -73,7 +73,7 @@ fn energy_maps_and_profiles_are_long_with_units() {
             number(&r[1], "x_m");
             number(&r[2], "y_m");
             if !r[3].is_empty() {
-                number(&r[3], "mean_sample_energy_j");
+                number(&r[3], "mean_power_w");
             }
         }
         maps += 1;

@@ -1,7 +1,10 @@
-//! Energy over the workspace: eq. (16)'s per-sample energy `E(n) = P(n)·Δt` along a scenario's
-//! path at one orientation, binned on a grid over the square (the paper's Fig. 7–8) and summed
-//! per horizontal raster line (Fig. 9). The report draws these; it does not compute them.
+//! Energy over the workspace along a scenario's path at one orientation: the mean power per
+//! sample `E(n)/Δt = P(n)` of eq. (16) binned on a grid over the square (the paper's Fig. 7–8,
+//! in W so that it does not depend on the time step), the difference of two such maps, and the
+//! per-sample energy `E(n)` summed per horizontal raster line (Fig. 9). The report draws these;
+//! it does not compute them.
 
+use pkm_engines::collision::PhiInterval;
 use pkm_model::data::Data;
 use pkm_model::energy::{self, Accounting};
 use pkm_model::error::Error;
@@ -61,7 +64,7 @@ pub struct MapRun {
     pub phi: f64,
     /// δ (m).
     pub delta: Option<f64>,
-    /// Mean per-sample energy `E(n) = P(n)·Δt` (eq. 16) of the samples in each bin (J).
+    /// Mean power per sample `E(n)/Δt = P(n)` (eq. 16) of the samples in each bin (W).
     pub grid: HeatGrid,
     /// `(y, Σ E(n))` of each horizontal raster line (m, J; empty for a non-raster path).
     pub lines: Vec<(f64, f64)>,
@@ -135,9 +138,9 @@ fn extent(spec: &TrajectorySpec) -> Extent {
     }
 }
 
-/// Runs the analytic model along the scenario's path at `(φ, δ)` and bins eq. (16)'s
-/// per-sample energy under `accounting`: the data of one energy map and one energy-against-y
-/// profile.
+/// Runs the analytic model along the scenario's path at `(φ, δ)` and bins eq. (16)'s power per
+/// sample under `accounting`, and sums its per-sample energy per raster line: the data of one
+/// energy map and one energy-against-y profile.
 pub fn map_run(
     scenario: &Scenario,
     phi: f64,
@@ -156,14 +159,15 @@ pub fn map_run(
         (((v - a) / (b - a) * n as f64).floor().max(0.0) as usize).min(n - 1)
     };
     energy::for_each_sample(&model, &traj, &mut data, |s, d| {
-        let e = energy::powers(energy::actuator_powers(&model, d))[accounting.index()] * traj.dt;
+        // P(n) (W) and E(n) = P(n)·Δt (J).
+        let p = energy::powers(energy::actuator_powers(&model, d))[accounting.index()];
         let (x, y) = (s.motion.pos.x, s.motion.pos.y);
         let k = bin(y, ex.y, ny) * nx + bin(x, ex.x, nx);
-        sum[k] += e;
+        sum[k] += p;
         count[k] += 1;
         // Even segments of a raster are its horizontal lines.
         if ex.raster.is_some() && s.segment % 2 == 0 && s.segment / 2 < lines.len() {
-            lines[s.segment / 2] += e;
+            lines[s.segment / 2] += p * traj.dt;
         }
     })?;
     let values = sum
@@ -193,6 +197,64 @@ pub fn map_run(
     })
 }
 
+/// The map `a − b` bin by bin (a bin empty in either is empty); `None` when the two grids do
+/// not cover the same area with the same bins.
+pub fn difference(a: &HeatGrid, b: &HeatGrid) -> Option<HeatGrid> {
+    let same = a.x == b.x && a.y == b.y && a.nx == b.nx && a.ny == b.ny;
+    (same && a.values.len() == b.values.len()).then(|| HeatGrid {
+        values: a
+            .values
+            .iter()
+            .zip(&b.values)
+            .map(|(u, v)| Some((*u)? - (*v)?))
+            .collect(),
+        ..a.clone()
+    })
+}
+
+/// The map each map is compared with: the one at φ = 0 (the first of [`MAP_PHI_DEG`]), if
+/// it ran.
+pub fn reference_map<'a>(maps: &[&'a MapRun]) -> Option<&'a MapRun> {
+    maps.iter()
+        .copied()
+        .find(|m| (m.phi.to_degrees() - MAP_PHI_DEG[0]).abs() < 1e-9)
+}
+
+/// The end of a feasible φ interval within `tol` (rad) of `phi` (rad), if any: an optimum there
+/// sits on the limit of the collision-feasible range, not at a stationary point of the energy.
+pub fn feasible_limit(phi: f64, feasible: &[PhiInterval], tol: f64) -> Option<f64> {
+    feasible
+        .iter()
+        .flat_map(|i| [i.lo, i.hi])
+        .find(|end| (phi - end).abs() <= tol)
+}
+
+/// Total energy against φ (degrees, J) of a scenario's sweep under `accounting`, one curve per
+/// δ (ascending; `None` for a machine without guide), each sorted by φ.
+pub fn energy_against_phi(
+    results: &[CellResult],
+    accounting: Accounting,
+) -> Vec<(Option<f64>, Vec<(f64, f64)>)> {
+    let mut deltas: Vec<Option<f64>> = results.iter().map(|r| r.cell.delta).collect();
+    deltas.sort_by(|a, b| {
+        a.unwrap_or(f64::NEG_INFINITY)
+            .total_cmp(&b.unwrap_or(f64::NEG_INFINITY))
+    });
+    deltas.dedup();
+    deltas
+        .into_iter()
+        .map(|d| {
+            let mut pts: Vec<(f64, f64)> = results
+                .iter()
+                .filter(|r| r.cell.delta == d)
+                .map(|r| (r.cell.phi.to_degrees(), r.totals.energy[accounting.index()]))
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            (d, pts)
+        })
+        .collect()
+}
+
 /// The guide offset the maps use: the sweep's δ of least mean energy over φ under `accounting`
 /// (`None` for a machine without guide).
 pub fn map_delta(results: &[CellResult], accounting: Accounting) -> Option<f64> {
@@ -214,4 +276,74 @@ pub fn map_delta(results: &[CellResult], accounting: Accounting) -> Option<f64> 
             _ => Some(v),
         })
         .map(|(_, d)| d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(values: Vec<Option<f64>>) -> HeatGrid {
+        HeatGrid {
+            x: (-0.1, 0.1),
+            y: (-0.1, 0.1),
+            nx: 2,
+            ny: 1,
+            values,
+        }
+    }
+
+    #[test]
+    fn feasible_limit_finds_the_interval_end_within_tolerance() {
+        let iv = [PhiInterval { lo: -0.5, hi: 0.8 }];
+        assert_eq!(feasible_limit(0.8 - 1e-5, &iv, 1e-4), Some(0.8));
+        assert_eq!(feasible_limit(-0.5, &iv, 1e-4), Some(-0.5));
+        assert_eq!(feasible_limit(0.3, &iv, 1e-4), None);
+        assert_eq!(feasible_limit(0.3, &[], 1e-4), None);
+    }
+
+    #[test]
+    fn difference_is_bin_by_bin_and_empty_where_either_is() {
+        let a = grid(vec![Some(3.0), Some(1.0)]);
+        let b = grid(vec![Some(1.0), None]);
+        assert_eq!(difference(&a, &b).unwrap().values, vec![Some(2.0), None]);
+        // a − a is zero everywhere a has a value.
+        assert_eq!(difference(&a, &a).unwrap().values, vec![Some(0.0); 2]);
+        let mut other = b.clone();
+        other.nx = 1;
+        other.values = vec![Some(1.0)];
+        assert!(difference(&a, &other).is_none());
+    }
+
+    #[test]
+    fn maps_are_mean_power_independent_of_the_time_step() {
+        // The same path sampled at dt and dt/2: the bins' mean power stays, summed over the
+        // bins, to the sampling of the bins' edges (a per-sample energy would halve); the line energies (Σ P·Δt)
+        // agree too.
+        let root =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/small.toml");
+        let sc = Scenario::from_file(&root).unwrap();
+        let mut fine = sc.clone();
+        match &mut fine.trajectory {
+            TrajectorySpec::Raster { dt, .. } | TrajectorySpec::Segments { dt, .. } => *dt *= 0.5,
+        }
+        let a = map_run(&sc, 0.0, None, sc.accounting).unwrap();
+        let b = map_run(&fine, 0.0, None, sc.accounting).unwrap();
+        let (mut sa, mut sb, mut checked) = (0.0, 0.0, 0);
+        for (u, v) in a.grid.values.iter().zip(&b.grid.values) {
+            if let (Some(u), Some(v)) = (u, v) {
+                sa += u;
+                sb += v;
+                checked += 1;
+            }
+        }
+        assert!(checked > 0, "no bin compared");
+        assert!((sb / sa - 1.0).abs() < 0.05, "mean power ratio {}", sb / sa);
+        assert!(!a.lines.is_empty());
+        for (u, v) in a.lines.iter().zip(&b.lines) {
+            assert!(
+                (u.1 - v.1).abs() <= 0.05 * u.1.abs() + 1e-9,
+                "{u:?} vs {v:?}"
+            );
+        }
+    }
 }

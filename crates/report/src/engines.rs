@@ -7,7 +7,7 @@
 //! a failing check naming the error, never a missing section.
 
 use super::markdown::{cell, num, sig, table};
-use super::plots::{self, Line};
+use super::plots::{self, Band, Line, Panel, Style, VLine};
 use super::sections::slug;
 use super::Section;
 use pkm_agreement::paper::PaperComparison;
@@ -155,36 +155,47 @@ const TORQUES_CSV_HEADER: [&str; 6] = [
     "rel_error_interior",
 ];
 
+/// The torque figure of one run: per actuator one colour, its measured torque solid (wide,
+/// translucent) under its analytic torque dashed, and beneath, in the same colours, the
+/// relative error. The legend names the legs and the two line styles once.
 fn torque_figure(sc: &str, run: &Run, p: &Plotted) -> Result<String, Error> {
-    let names: Vec<(String, String, String)> = p
-        .legs
-        .iter()
-        .map(|&i| {
-            (
-                format!("τ{} analytic", i + 1),
-                format!("τ{} measured", i + 1),
-                format!("τ{} error", i + 1),
+    let mut upper = Vec::new();
+    let mut lower = Vec::new();
+    for (k, &leg) in p.legs.iter().enumerate() {
+        upper.push(
+            Line::new(
+                format!("leg {}", leg + 1),
+                p.t.clone(),
+                p.measured[k].clone(),
             )
-        })
-        .collect();
-    let mut series: Vec<(&str, &[f64])> = Vec::new();
-    for (k, n) in names.iter().enumerate() {
-        series.push((n.0.as_str(), p.analytic[k].as_slice()));
-        series.push((n.1.as_str(), p.measured[k].as_slice()));
+            .style(Style::Wide)
+            .colour(k),
+        );
+        lower.push(Line::new("", p.t.clone(), p.error[k].clone()).colour(k));
     }
-    let errors: Vec<(&str, &[f64])> = names
-        .iter()
-        .zip(&p.error)
-        .map(|(n, e)| (n.2.as_str(), e.as_slice()))
-        .collect();
-    plots::plot_series(
-        &format!("{sc}: actuator torques, run {}", run.kind.label()),
-        "t (s)",
-        "torque (N·m)",
-        &p.t,
-        &series,
-        Some(("error / peak |τ|", &errors)),
-    )
+    // Analytic on top, so that where the two agree the dashes show over the measured band.
+    for (k, a) in p.analytic.iter().enumerate() {
+        upper.push(
+            Line::new("", p.t.clone(), a.clone())
+                .style(Style::Dashed)
+                .colour(k),
+        );
+    }
+    upper.push(Line::key("analytic (dashed)", Style::Dashed));
+    upper.push(Line::key("measured (solid)", Style::Wide));
+    let xr = (
+        p.t.first().copied().unwrap_or(0.0),
+        p.t.last().copied().unwrap_or(1.0),
+    );
+    plots::figure(&plots::Figure {
+        title: format!("{sc}: actuator torques, run {}", run.kind.label()),
+        x_label: "t (s)".into(),
+        x_range: Some(if xr.1 > xr.0 { xr } else { (xr.0, xr.0 + 1.0) }),
+        panels: vec![
+            Panel::new("torque (N·m)", upper).height(220),
+            Panel::new("error / peak |τ|", lower).height(110),
+        ],
+    })
 }
 
 fn failed_section(title: &str, sc: &Scenario, check: &str, e: &Error) -> Section {
@@ -476,8 +487,8 @@ fn torque_figures(s: &mut Section, sc: &Scenario, scoring: &[&Run]) -> Result<()
         s.figure(
             format!("{slug}/{stem}.svg"),
             format!(
-                "{}: analytic vs measured actuator torque, run {}; beneath, the error over the \
-                 interior samples (binned to ≤ {MAX_PLOT_POINTS} points, each bin's largest \
+                "{}: analytic (dashed) vs measured (solid) actuator torque, run {}, one colour \
+                 per leg; beneath, in the same colours, the error over the interior samples (binned to ≤ {MAX_PLOT_POINTS} points, each bin's largest \
                  error kept; boundary samples are left out and scored separately)",
                 sc.name,
                 run.kind.label()
@@ -673,9 +684,16 @@ pub fn collision_section(
     s.figure(
         format!("{slug}/collision_clearance.svg"),
         format!(
-            "{}: smallest distance between two bodies on one layer over the square, against φ \
-             (below 0: links overlap)",
-            sc.name
+            "{}: smallest distance between two bodies on one layer over the square, against φ, \
+             with this scenario's layers (below 0: links overlap; the distance is that of the \
+             links' centre segments less their half-widths, so it bottoms out at minus the two \
+             half-widths where two centre lines cross). Shaded: the requested range and the \
+             feasible band around {:.0}°, dashed: what ends that band. Beneath, the φ ranges \
+             over which the whole square is reachable and non-singular (kinematic), feasible \
+             with this scenario's layers, and the best band with at most k layers (the layer \
+             results and the orientation findings)",
+            sc.name,
+            r.requested.lo.to_degrees()
         ),
         clearance_chart(sc, r)?,
     );
@@ -726,7 +744,56 @@ fn outside_band_text(sc: &Scenario, r: &CollisionReport) -> Option<String> {
     ))
 }
 
-/// The smallest same-layer clearance (mm) against φ (°), with the contact line at 0.
+/// Consecutive runs of the sweep's orientations where `ok` holds, as `(lo, hi)` in degrees
+/// (each end half a step beyond the last orientation inside, so that a run of one shows).
+fn runs_deg(
+    rows: &[collision::sweep::PhiRow],
+    ok: impl Fn(&collision::sweep::PhiRow) -> bool,
+) -> Vec<(f64, f64)> {
+    let half = |k: usize| {
+        let step = match (rows.get(k.wrapping_sub(1)), rows.get(k + 1)) {
+            (_, Some(b)) => b.phi - rows[k].phi,
+            (Some(a), None) => rows[k].phi - a.phi,
+            (None, None) => 0.0,
+        };
+        0.5 * step.abs().to_degrees()
+    };
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    let mut open: Option<f64> = None;
+    for (k, row) in rows.iter().enumerate() {
+        let inside = ok(row);
+        match (inside, open) {
+            (true, None) => open = Some(row.phi.to_degrees() - half(k)),
+            (false, Some(lo)) => {
+                out.push((lo, rows[k - 1].phi.to_degrees() + half(k - 1)));
+                open = None;
+            }
+            _ => {}
+        }
+    }
+    if let (Some(lo), Some(last)) = (open, rows.last()) {
+        out.push((lo, last.phi.to_degrees() + half(rows.len() - 1)));
+    }
+    out
+}
+
+/// What ends the band on one side, as a mark's label: a collision, a singular pose, an
+/// unreachable pose (the first present, in that order of reporting).
+fn limit_label(l: &collision::sweep::SideLimit) -> &'static str {
+    if l.unreachable > 0 {
+        "limit: unreachable"
+    } else if l.singular > 0 {
+        "limit: singular"
+    } else {
+        "limit: collision"
+    }
+}
+
+/// The clearance figure: above, the smallest same-layer distance (mm) with this scenario's
+/// layers against φ (°), the contact line at 0, the requested range and the feasible band
+/// around the anchor shaded and what ends that band marked; beneath, one bar row per layer
+/// result the findings use (where the poses are reachable and non-singular, feasible with the
+/// scenario's layers, and the best band with at most k layers).
 fn clearance_chart(sc: &Scenario, r: &CollisionReport) -> Result<String, Error> {
     let (phi, clearance): (Vec<f64>, Vec<f64>) = r
         .rows
@@ -738,16 +805,80 @@ fn clearance_chart(sc: &Scenario, r: &CollisionReport) -> Result<String, Error> 
             )
         })
         .unzip();
-    let zero = vec![0.0; phi.len()];
-    plots::line_chart(
-        &format!("{}: minimum link clearance", sc.name),
-        "φ (°)",
+    let xr = (
+        phi.first().copied().unwrap_or(-180.0),
+        phi.last().copied().unwrap_or(180.0),
+    );
+    let mut top = Panel::new(
         "clearance (mm)",
-        &[
-            Line::new("min clearance", phi.clone(), clearance),
-            Line::new("contact", phi, zero).colour(3),
+        vec![
+            Line::new("contact (0)", vec![xr.0, xr.1], vec![0.0, 0.0]).colour(plots::INK),
+            Line::new("min clearance, own layers", phi, clearance).colour(0),
         ],
     )
+    .height(200);
+    top.bands.push(Band {
+        label: format!("requested {}", r.requested.degrees()),
+        lo: r.requested.lo.to_degrees(),
+        hi: r.requested.hi.to_degrees(),
+        colour: 7,
+    });
+    if let Some(b) = r.anchor_band {
+        top.bands.push(Band {
+            label: format!("feasible band {}", b.degrees()),
+            lo: b.lo.to_degrees(),
+            hi: b.hi.to_degrees(),
+            colour: 2,
+        });
+    }
+    for l in &r.limits {
+        if let Some(phi) = l.phi {
+            top.vlines.push(VLine {
+                label: limit_label(l).into(),
+                x: phi.to_degrees(),
+                colour: if l.unreachable + l.singular > 0 { 4 } else { 3 },
+            });
+        }
+    }
+    let mut rows: Vec<(String, Vec<(f64, f64)>)> = vec![
+        (
+            "kinematic".into(),
+            runs_deg(&r.rows, |row| row.unreachable + row.singular == 0),
+        ),
+        (
+            "own layers".into(),
+            r.feasible
+                .iter()
+                .map(|i| (i.lo.to_degrees(), i.hi.to_degrees()))
+                .collect(),
+        ),
+    ];
+    for b in &r.layers.best {
+        if let Some(band) = b.band {
+            rows.push((
+                format!("≤{} layer{}", b.k, if b.k == 1 { "" } else { "s" }),
+                vec![(band.lo.to_degrees(), band.hi.to_degrees())],
+            ));
+        }
+    }
+    let mut bars = Panel::new("", Vec::new()).height(26 * rows.len() as u32 + 10);
+    // The bottom row first: the last result at the bottom reads as "more layers, further".
+    for (k, (name, spans)) in rows.iter().rev().enumerate() {
+        for &(lo, hi) in spans {
+            bars.lines.push(
+                Line::new("", vec![lo, hi], vec![(k + 1) as f64; 2])
+                    .style(Style::Bar)
+                    .colour(if name == "kinematic" { 4 } else { 2 }),
+            );
+        }
+        bars.categories.push(name.clone());
+    }
+    plots::figure(&plots::Figure {
+        title: format!("{}: link clearance against φ", sc.name),
+        x_label: "φ (°)".into(),
+        x_range: Some(xr),
+        panels: vec![top, bars],
+    })
 }
 
 /// The collision geometry and sweep settings the paper does not give: widths and margin (m),

@@ -10,6 +10,7 @@ use super::plots::{self, Line};
 use super::Section;
 use pkm_agreement::paper::{self, deg, PaperComparison};
 use pkm_agreement::Check;
+use pkm_engines::collision::CollisionReport;
 use pkm_model::energy::Accounting;
 use pkm_model::error::Error;
 use pkm_model::mechanism::Mechanism;
@@ -309,13 +310,15 @@ pub fn maps_section(sc: &Scenario, runs: &[Result<MapRun, Error>]) -> Result<Sec
     Ok(s)
 }
 
-/// The maps' opening paragraph: the per-sample energy of eq. 16 in accounting `acc`, and the δ
-/// the maps are drawn at, if any.
+/// The maps' opening paragraph: the mean power per sample of eq. 16 in accounting `acc`, and the
+/// δ the maps are drawn at, if any.
 fn maps_intro(acc: Accounting, delta: Option<f64>) -> String {
     format!(
-        "Per-sample energy E(n) = P(n)·Δt (eq. 16, `{}` accounting) along the whole path, binned \
-         on a grid over the square (mean of the samples in each bin; grey: no sample){}. The maps \
-         share one colour scale.",
+        "Mean power per sample P(n) = E(n)/Δt (eq. 16, `{}` accounting; in W, so independent of \
+         the time step) along the whole path, binned on a grid over the square at equal scale \
+         in x and y (mean of the samples in each bin; grey: no sample){}. The maps share one \
+         colour scale; the last map is the difference of the largest φ from φ = 0, on a \
+         scale symmetric about zero.",
         acc.name(),
         delta
             .map(|d| format!(", at δ = {d} m (the sweep's δ of least mean energy)"))
@@ -324,7 +327,7 @@ fn maps_intro(acc: Accounting, delta: Option<f64>) -> String {
 }
 
 /// One heat map (SVG) and its bins (CSV) per drawn φ, all on the one colour scale spanning every
-/// map's values (J).
+/// map's values (W); then the difference of the largest φ's map from the φ = 0 map.
 fn heat_maps_part(
     s: &mut Section,
     sc: &Scenario,
@@ -343,30 +346,86 @@ fn heat_maps_part(
         let p = deg(m.phi.to_degrees());
         let name = format!("{dir}/energy_map_phi{}", p.trim_end_matches('°'));
         let svg = plots::heat_map(
-            &format!("{}: energy per sample, φ = {p}{dtxt}", sc.name),
+            &format!("{}: mean power, φ = {p}{dtxt}", sc.name),
             "x (m)",
             "y (m)",
             &m.grid,
             span.unwrap_or((0.0, 1.0)),
-            "E(n) (J)",
+            "P (W)",
         )?;
         s.figure(
             format!("{name}.svg"),
             format!(
-                "{}: mean per-sample energy over the square at φ = {p}",
+                "{}: mean power per sample over the square at φ = {p} (W)",
                 sc.name
             ),
             svg,
         );
         s.data(
             format!("{name}.csv"),
-            format!("bins of the φ = {p} map (φ; centre x, y; mean E(n); empty: no sample)"),
-            csv_bytes(
-                &["phi_deg", "x_m", "y_m", "mean_sample_energy_j"],
-                &map_bin_rows(m),
-            )?,
+            format!("bins of the φ = {p} map (φ; centre x, y; mean P(n); empty: no sample)"),
+            csv_bytes(&["phi_deg", "x_m", "y_m", "mean_power_w"], &map_bin_rows(m))?,
         );
     }
+    difference_map_part(s, sc, dir, dtxt, maps)
+}
+
+/// The difference of the largest φ's map from the φ = 0 map (W) on a diverging scale symmetric
+/// about zero, with its bins (CSV); nothing when either map is missing.
+fn difference_map_part(
+    s: &mut Section,
+    sc: &Scenario,
+    dir: &str,
+    dtxt: &str,
+    maps: &[&MapRun],
+) -> Result<(), Error> {
+    let reference = pkm_agreement::maps::reference_map(maps);
+    let last = maps.iter().copied().max_by(|a, b| a.phi.total_cmp(&b.phi));
+    let (Some(r), Some(m)) = (reference, last) else {
+        return Ok(());
+    };
+    let Some(grid) = pkm_agreement::maps::difference(&m.grid, &r.grid) else {
+        return Ok(());
+    };
+    if std::ptr::eq(r, m) {
+        return Ok(());
+    }
+    let p = deg(m.phi.to_degrees());
+    let p0 = deg(r.phi.to_degrees());
+    let bound = grid
+        .span()
+        .map_or(1.0, |(a, b)| a.abs().max(b.abs()))
+        .max(1e-12);
+    let name = format!("{dir}/energy_map_diff_phi{}", p.trim_end_matches('°'));
+    s.figure(
+        format!("{name}.svg"),
+        format!(
+            "{}: the φ = {p} map minus the φ = {p0} map (W; red: more power at φ = {p}, blue: \
+             less), bin by bin",
+            sc.name
+        ),
+        plots::heat_map_in(
+            &format!("{}: P(φ = {p}) − P(φ = {p0}){dtxt}", sc.name),
+            "x (m)",
+            "y (m)",
+            &grid,
+            (-bound, bound),
+            "ΔP (W)",
+            plots::ColourMap::Diverging,
+        )?,
+    );
+    let diff = MapRun {
+        grid,
+        ..(*m).clone()
+    };
+    s.data(
+        format!("{name}.csv"),
+        format!("bins of the φ = {p} map minus the φ = {p0} map (φ; centre x, y; difference of mean P(n); empty: no sample in either)"),
+        csv_bytes(
+            &["phi_deg", "x_m", "y_m", "mean_power_difference_w"],
+            &map_bin_rows(&diff),
+        )?,
+    );
     Ok(())
 }
 
@@ -375,8 +434,8 @@ fn phi_deg(phi: f64) -> f64 {
     (phi.to_degrees() * 1e6).round() / 1e6
 }
 
-/// A map's bins row by row: φ (degrees), centre x and y (m) and mean per-sample energy (J,
-/// empty: no sample).
+/// A map's bins row by row: φ (degrees), centre x and y (m) and the bin's value (mean power,
+/// W; empty: no sample).
 fn map_bin_rows(m: &MapRun) -> Vec<Vec<String>> {
     let mut rows = Vec::new();
     let phi = fmt(phi_deg(m.phi));
@@ -831,32 +890,17 @@ fn group_lines(
         .zip(py)
         .filter_map(|(a, b)| b.map(|b| (*a, b)))
         .unzip();
-    abs_lines.push(Line::new(format!("{label} (run)"), x.to_vec(), y.to_vec()).colour(k));
+    abs_lines.push(Line::new(label, x.to_vec(), y.to_vec()).colour(k));
     if let Some(rr) = rr {
-        norm_lines.push(
-            Line::new(
-                format!("{label} (run)"),
-                x.to_vec(),
-                y.iter().map(|v| v / rr).collect(),
-            )
-            .colour(k),
-        );
+        norm_lines.push(Line::new(label, x.to_vec(), y.iter().map(|v| v / rr).collect()).colour(k));
     }
     if !px.is_empty() {
-        abs_lines.push(
-            Line::new(format!("{label} (paper)"), px.clone(), pyv.clone())
-                .markers()
-                .colour(k),
-        );
+        abs_lines.push(Line::new("", px.clone(), pyv.clone()).markers().colour(k));
         if let (Some(_), Some(pr)) = (rr, p_ref) {
             norm_lines.push(
-                Line::new(
-                    format!("{label} (paper)"),
-                    px,
-                    pyv.iter().map(|v| v / pr).collect(),
-                )
-                .markers()
-                .colour(k),
+                Line::new("", px, pyv.iter().map(|v| v / pr).collect())
+                    .markers()
+                    .colour(k),
             );
         }
     }
@@ -870,7 +914,16 @@ fn curves_figures(
     abs_lines: &[Line],
     norm_lines: &[Line],
 ) -> Result<(), Error> {
-    if !abs_lines.is_empty() {
+    // One legend entry per curve (its colour); the two keys say which is the run and which the paper.
+    let keyed = |lines: &[Line]| -> Vec<Line> {
+        let mut v = lines.to_vec();
+        v.push(Line::key("this run (line)", plots::Style::Solid));
+        v.push(Line::key("paper (dots)", plots::Style::Markers));
+        v
+    };
+    let (has_abs, has_norm) = (!abs_lines.is_empty(), !norm_lines.is_empty());
+    let (abs_lines, norm_lines) = (&keyed(abs_lines)[..], &keyed(norm_lines)[..]);
+    if has_abs {
         s.figure(
             "paper/table2_curves.svg",
             format!(
@@ -885,7 +938,7 @@ fn curves_figures(
             )?,
         );
     }
-    if !norm_lines.is_empty() {
+    if has_norm {
         s.figure(
             "paper/table2_curves_normalised.svg",
             "The same, each divided by its own 3RRR φ = 0 cell: the pattern without the timing scale",
@@ -908,6 +961,10 @@ pub struct OptimumRow<'a> {
     pub grid_best: Option<&'a CellResult>,
     /// One search per space, or why it failed.
     pub searches: Vec<Result<Optimum, Error>>,
+    /// The scenario's sweep cells (the energy-against-φ curves of the optimum figure).
+    pub cells: &'a [CellResult],
+    /// The scenario's collision sweep, if it ran (the feasible φ range of the figure).
+    pub collision: Option<&'a CollisionReport>,
 }
 
 /// The optimum-search section.
@@ -941,6 +998,9 @@ pub fn optimum_section(rows: &[OptimumRow], settings: &Settings) -> Result<Secti
         ],
         &table_rows,
     ));
+    for r in rows {
+        optimum_figure(&mut s, r, settings)?;
+    }
     s.data(
         "optimum/optimum.csv",
         "each search: optimum φ (degrees) and δ, energies on the searched and the full path, the best grid point",
@@ -948,6 +1008,104 @@ pub fn optimum_section(rows: &[OptimumRow], settings: &Settings) -> Result<Secti
     );
     s.assume("optimum search", optimum_assumption(settings));
     Ok(s)
+}
+
+/// One scenario's optimum figure: its sweep's total energy against φ (one line per δ), the
+/// collision-feasible φ range shaded, each optimum found inside the sweep's φ range marked and
+/// flagged when it sits on the limit of the feasible range; nothing without sweep cells.
+fn optimum_figure(s: &mut Section, r: &OptimumRow, settings: &Settings) -> Result<(), Error> {
+    let curves = pkm_agreement::maps::energy_against_phi(r.cells, r.scenario.accounting);
+    let phis = curves.iter().flat_map(|c| c.1.iter().map(|p| p.0));
+    let (lo, hi) = phis.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    if !(lo < hi) {
+        return Ok(());
+    }
+    let guided = curves.len() > 1 || curves.iter().any(|c| c.0.is_some());
+    let mut panel = plots::Panel::new("total energy (J)", Vec::new());
+    for (k, (d, pts)) in curves.iter().enumerate() {
+        panel.lines.push(
+            Line::new(
+                match d {
+                    Some(d) if guided => format!("sweep, δ = {d} m"),
+                    _ => "sweep".into(),
+                },
+                pts.iter().map(|p| p.0).collect(),
+                pts.iter().map(|p| p.1).collect(),
+            )
+            .colour(k),
+        );
+    }
+    let feasible = r.collision.map(|c| c.feasible.as_slice()).unwrap_or(&[]);
+    for (k, i) in feasible.iter().enumerate() {
+        panel.bands.push(plots::Band {
+            label: if k == 0 {
+                "collision-feasible (own layers)".into()
+            } else {
+                String::new()
+            },
+            lo: i.lo.to_degrees(),
+            hi: i.hi.to_degrees(),
+            colour: 2,
+        });
+    }
+    let mut flagged = Vec::new();
+    for (k, o) in r.searches.iter().flatten().enumerate() {
+        let phi = o.phi.to_degrees();
+        if phi < lo - 1e-9 || phi > hi + 1e-9 {
+            continue;
+        }
+        let limit = pkm_agreement::maps::feasible_limit(o.phi, feasible, 2.0 * settings.phi_tol);
+        if limit.is_some() {
+            flagged.push(o.space.name.clone());
+        }
+        panel.lines.push(
+            Line::new(
+                format!(
+                    "optimum, {}: φ = {:.1}°{}",
+                    o.space.name,
+                    phi,
+                    if limit.is_some() {
+                        " (feasible limit)"
+                    } else {
+                        ""
+                    }
+                ),
+                vec![phi],
+                vec![o.energy_full],
+            )
+            .markers()
+            .colour(if k == 0 { plots::INK } else { 9 }),
+        );
+    }
+    let name = r.scenario.name.as_str();
+    s.figure(
+        format!("optimum/{}_energy_vs_phi.svg", slug(name)),
+        format!(
+            "{name}: total energy of the sweep against φ (`{}` accounting, full path){}, the \
+             collision-feasible φ range with the scenario's layers shaded, and the optimum of \
+             each search inside the sweep's φ range (full-path energy). {}",
+            r.scenario.accounting.name(),
+            if guided { ", one line per δ" } else { "" },
+            if flagged.is_empty() {
+                "No optimum shown sits on a limit of the feasible range.".to_string()
+            } else {
+                format!(
+                    "The optimum of {} sits on a limit of the collision-feasible range: it is \
+                     set by the collision limit, not by a stationary point of the energy.",
+                    flagged.join(", ")
+                )
+            }
+        ),
+        plots::figure(&plots::Figure {
+            title: format!("{name}: energy against φ"),
+            x_label: "φ (°)".into(),
+            x_range: Some((lo, hi)),
+            panels: vec![panel],
+        })?,
+    );
+    Ok(())
 }
 
 /// The columns of `optimum/optimum.csv`, one per field of [`optimum_csv_row`].
