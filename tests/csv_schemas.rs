@@ -79,7 +79,51 @@ fn energy_maps_and_profiles_are_long_with_units() {
         maps += 1;
     }
     assert!(maps >= 2, "{maps} maps");
+    assert_figures_print_at_7_pt(&out);
     // The animation: an SVG that plays without a script.
     let svg = std::fs::read_to_string(out.join("small/animation.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("<animate") && !svg.contains("<script"));
+}
+
+/// Every chart of the report (the figures of `pkm_report::plots`: not the animation and the
+/// collision pose drawings, drawn elsewhere at their own scale) prints its smallest text at
+/// ≥ 7 pt when it is one 3.5 in journal column wide.
+fn assert_figures_print_at_7_pt(out: &Path) {
+    let attr = |s: &str, name: &str| -> Option<f64> {
+        let k = s.find(&format!("{name}=\""))? + name.len() + 2;
+        s[k..].split('"').next()?.parse().ok()
+    };
+    let mut checked = 0;
+    let mut dirs = vec![out.to_path_buf()];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            if p.is_dir() {
+                dirs.push(p);
+                continue;
+            }
+            let drawn_elsewhere = name == "animation.svg"
+                || name == "front.svg"
+                || (name.starts_with("collision_") && name != "collision_clearance.svg");
+            if !name.ends_with(".svg") || drawn_elsewhere {
+                continue;
+            }
+            let svg = std::fs::read_to_string(&p).unwrap();
+            let width = attr(&svg, "width").unwrap_or_else(|| panic!("{name}: no width"));
+            let fonts: Vec<f64> = svg
+                .match_indices("font-size=\"")
+                .filter_map(|(k, _)| attr(&svg[k..], "font-size"))
+                .collect();
+            let min = fonts.iter().copied().fold(f64::INFINITY, f64::min);
+            assert!(min.is_finite(), "{name}: no text");
+            let pt = min * 3.5 * 72.0 / width;
+            assert!(
+                pt >= 7.0,
+                "{name}: smallest text {min} px of {width} px prints at {pt:.2} pt"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "only {checked} figures checked");
 }

@@ -384,12 +384,12 @@ fn difference_map_part(
     let (Some(r), Some(m)) = (reference, last) else {
         return Ok(());
     };
-    let Some(grid) = pkm_agreement::maps::difference(&m.grid, &r.grid) else {
-        return Ok(());
-    };
     if std::ptr::eq(r, m) {
         return Ok(());
     }
+    let Some(grid) = pkm_agreement::maps::difference(&m.grid, &r.grid) else {
+        return Ok(());
+    };
     let p = deg(m.phi.to_degrees());
     let p0 = deg(r.phi.to_degrees());
     let bound = grid
