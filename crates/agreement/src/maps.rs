@@ -229,12 +229,12 @@ pub fn feasible_limit(phi: f64, feasible: &[PhiInterval], tol: f64) -> Option<f6
         .find(|end| (phi - end).abs() <= tol)
 }
 
+/// One energy-against-φ curve: its δ (m; `None` without guide) and its `(φ°, E (J))` points.
+pub type PhiCurve = (Option<f64>, Vec<(f64, f64)>);
+
 /// Total energy against φ (degrees, J) of a scenario's sweep under `accounting`, one curve per
 /// δ (ascending; `None` for a machine without guide), each sorted by φ.
-pub fn energy_against_phi(
-    results: &[CellResult],
-    accounting: Accounting,
-) -> Vec<(Option<f64>, Vec<(f64, f64)>)> {
+pub fn energy_against_phi(results: &[CellResult], accounting: Accounting) -> Vec<PhiCurve> {
     let mut deltas: Vec<Option<f64>> = results.iter().map(|r| r.cell.delta).collect();
     deltas.sort_by(|a, b| {
         a.unwrap_or(f64::NEG_INFINITY)
