@@ -764,7 +764,7 @@ pub fn heat_map_in(
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
-            .y_labels(5)
+            .y_labels(8)
             .y_desc(value_label)
             .label_style((FONT, TEXT))
             .axis_desc_style((FONT, TEXT))
