@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 
 pub mod collision;
 pub mod drives;
+pub mod kinds;
 pub mod mjcf;
 pub mod output;
 pub mod paper_table;
@@ -24,6 +25,7 @@ pub mod tables;
 pub mod test_override;
 
 pub use collision::CollisionSpec;
+pub use kinds::GuideMotionSpec;
 pub use pkm_model::sweep::SweepSpec;
 pub use pkm_model::trajectory::TrajectorySpec;
 pub use simulation::SimulationSpec;
@@ -94,14 +96,27 @@ struct FileLeg {
     distal: Option<FileLink>,
     #[serde(default)]
     guide: Option<FileGuide>,
+    #[serde(default)]
+    joints: Option<String>,
+    #[serde(default)]
+    actuated_joint: Option<i64>,
+    #[serde(default)]
+    slider: Option<kinds::FileSlider>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FileGuide {
     direction: [f64; 2],
-    offset: f64,
+    #[serde(default)]
+    offset: Option<f64>,
     actuated: bool,
+    #[serde(default)]
+    motion: Option<String>,
+    #[serde(default)]
+    knots: Option<Vec<f64>>,
+    #[serde(default)]
+    offsets: Option<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -169,6 +184,9 @@ pub struct Scenario {
     pub test_override: TestOverride,
     /// The drives (`[drives]`, none when absent: every result is the mechanical one).
     pub drives: Option<pkm_model::drives::Drives>,
+    /// The motion of each guide during the trajectory (`[legs.guide] motion`), one per guide
+    /// in leg order; [`GuideMotionSpec::Fixed`] unless the file says otherwise.
+    pub guide_motions: Vec<GuideMotionSpec>,
 }
 
 /// Largest scenario file read (bytes); the bundled ones are about 10 kB.
@@ -288,7 +306,7 @@ impl Scenario {
             toml::from_str(text).map_err(|e| err(describe_toml_error(text, &e)))?;
         check_name(&raw.name).map_err(err)?;
         check_numbers(&raw).map_err(err)?;
-        let mechanism = build_mechanism(&raw).map_err(|e| match e {
+        let (mechanism, guide_motions) = build_mechanism(&raw).map_err(|e| match e {
             Ok(fe) => err(fe),
             Err(other) => other,
         })?;
@@ -320,7 +338,19 @@ impl Scenario {
             Some(d) => pkm_model::drives::reflect_rotors(&mechanism, d),
             None => mechanism,
         };
+        if kinds::needs_general_path(&mechanism, &guide_motions) {
+            check_general(&raw, &guide_motions).map_err(err)?;
+            kinds::check_corner_poses(
+                &mechanism,
+                &guide_motions,
+                &trajectory,
+                &sweep,
+                collision.min_leg_measure,
+            )
+            .map_err(err)?;
+        }
         let sc = Scenario {
+            guide_motions,
             drives,
             simulation,
             collision,
@@ -370,6 +400,23 @@ impl Scenario {
     /// [`TestOverride`]); identical to [`Scenario::mechanism_at`] in every real scenario.
     pub fn analytic_model_at(&self, delta: Option<f64>) -> Result<Mechanism, Error> {
         Ok(self.test_override.apply(&self.mechanism_at(delta)?))
+    }
+
+    /// Whether this scenario needs the general path ([`pkm_model::chain`]): a leg that is not
+    /// a base-actuated RRR leg, or a guide that moves.
+    pub fn needs_general_path(&self) -> bool {
+        kinds::needs_general_path(&self.mechanism, &self.guide_motions)
+    }
+
+    /// The guides' δ(t) over a motion of `duration` seconds (see [`kinds::guide_profiles`]),
+    /// fixed guides held at `delta` (or as written).
+    pub fn guide_profiles(
+        &self,
+        duration: f64,
+        delta: Option<f64>,
+    ) -> Result<Vec<pkm_model::chain::GuideProfile>, Error> {
+        kinds::guide_profiles(&self.mechanism, &self.guide_motions, duration, delta)
+            .map_err(|e| Error::Invalid(format!("{}: {e}", self.path.display())))
     }
 
     /// The mechanism with every guide at offset `delta` (or as written for `None`).
@@ -495,7 +542,10 @@ fn check_numbers(raw: &FileScenario) -> Result<(), FieldError> {
         }
         if let Some(g) = &l.guide {
             check_values(&format!("{pfx}.guide.direction"), &g.direction)?;
-            check_value(&format!("{pfx}.guide.offset"), g.offset)?;
+            kinds::check_offset(&pfx, g.offset)?;
+        }
+        if let Some(sl) = &l.slider {
+            kinds::check_slider_numbers(&pfx, sl)?;
         }
     }
     match &raw.trajectory {
@@ -543,7 +593,9 @@ fn check_numbers(raw: &FileScenario) -> Result<(), FieldError> {
 
 /// Legs, links, platform and gravity into a [`Mechanism`] (its own checks' errors keep their
 /// field). `Ok(e)`: a field error; `Err(e)`: any other error.
-fn build_mechanism(raw: &FileScenario) -> Result<Mechanism, Result<FieldError, Error>> {
+fn build_mechanism(
+    raw: &FileScenario,
+) -> Result<(Mechanism, Vec<GuideMotionSpec>), Result<FieldError, Error>> {
     let gravity = raw
         .gravity
         .map(Vector2::from)
@@ -561,18 +613,36 @@ fn build_mechanism(raw: &FileScenario) -> Result<Mechanism, Result<FieldError, E
         )));
     }
     let mut legs = Vec::with_capacity(raw.legs.len());
+    let mut motions = Vec::new();
     for (i, (l, att)) in raw.legs.iter().zip(&raw.platform.attachments).enumerate() {
-        legs.push(build_leg(i, l, att, &default_prox, &default_dist).map_err(Ok)?);
+        let (leg, motion) = build_leg(i, l, att, &default_prox, &default_dist).map_err(Ok)?;
+        legs.push(leg);
+        motions.extend(motion);
     }
     let platform = Platform {
         mass: raw.platform.mass,
         inertia: raw.platform.inertia,
         com: Vector2::from(raw.platform.com),
     };
-    Mechanism::new(raw.name.clone(), legs, platform, gravity).map_err(|e| match e {
-        Error::Model { field, reason } => Ok((field, reason)),
-        other => Err(other),
-    })
+    Mechanism::new(raw.name.clone(), legs, platform, gravity)
+        .map(|m| (m, motions))
+        .map_err(|e| match e {
+            Error::Model { field, reason } => Ok((field, reason)),
+            other => Err(other),
+        })
+}
+
+/// What only the general path reads must agree with the rest of the file: a moving guide's
+/// δ(t) is its own, so the sweep does not offset it.
+fn check_general(raw: &FileScenario, guides: &[GuideMotionSpec]) -> Result<(), FieldError> {
+    let moving = guides.iter().any(|g| *g != GuideMotionSpec::Fixed);
+    if moving && raw.sweep.as_ref().is_some_and(|s| !s.delta.is_empty()) {
+        return Err(field_err(
+            "sweep.delta",
+            "a moving guide follows its own δ(t) (`[legs.guide] motion`): remove sweep.delta",
+        ));
+    }
+    Ok(())
 }
 
 fn build_leg(
@@ -581,8 +651,11 @@ fn build_leg(
     att: &[f64; 2],
     default_prox: &Link,
     default_dist: &Link,
-) -> Result<Leg, FieldError> {
+) -> Result<(Leg, Option<GuideMotionSpec>), FieldError> {
     let p = format!("legs[{i}]");
+    let kind = kinds::parse_kind(&p, l.joints.as_deref())?;
+    let actuated_joint = kinds::parse_actuated_joint(&p, l.actuated, l.actuated_joint)?;
+    let slider = kinds::parse_slider(&p, kind, l.slider.as_ref())?;
     let branch = Branch::from_sign(l.branch).ok_or_else(|| {
         field_err(
             format!("{p}.branch"),
@@ -597,9 +670,18 @@ fn build_leg(
         Some(f) => convert_link(&format!("{p}.distal"), f)?,
         None => default_dist.clone(),
     };
-    let guide = match &l.guide {
-        None => None,
+    let (guide, motion) = match &l.guide {
+        None => (None, None),
         Some(g) => {
+            let (motion, offset) = kinds::parse_guide_motion(
+                &p,
+                &kinds::FileGuideMotion {
+                    motion: g.motion.as_deref(),
+                    offset: g.offset,
+                    knots: g.knots.as_deref(),
+                    offsets: g.offsets.as_deref(),
+                },
+            )?;
             let d = Vector2::from(g.direction);
             let n = d.norm();
             if !(n.is_finite() && n > 1e-12) {
@@ -608,19 +690,21 @@ fn build_leg(
                     format!("has zero (or non-finite) length: {:?}", g.direction),
                 ));
             }
-            Some(Guide {
+            let guide = Guide {
                 direction: d / n,
-                offset: g.offset,
+                offset,
                 actuated: g.actuated,
-            })
+            };
+            (Some(guide), Some(motion))
         }
     };
-    Ok(
-        Leg::new(Vector2::from(l.base), Vector2::from(*att), proximal, distal)
-            .branch(branch)
-            .actuated(l.actuated)
-            .guide(guide),
-    )
+    let leg = Leg::new(Vector2::from(l.base), Vector2::from(*att), proximal, distal)
+        .branch(branch)
+        .actuated(l.actuated)
+        .guide(guide)
+        .kind(kind, slider)
+        .actuated_joint(actuated_joint);
+    Ok((leg, motion))
 }
 
 /// The trajectory as written, sized and checked (durations against dt) without sampling it.

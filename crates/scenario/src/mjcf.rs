@@ -193,6 +193,27 @@ fn write_platform(out: &mut String, model: &Mechanism, pose: &Vector3<f64>) {
     out.push_str("    </body>\n");
 }
 
+/// The export writes the paper's legs (RRR chains actuated at the base, on a guide or not); a
+/// leg of another kind, or actuated at another joint, is refused with its index and kind.
+fn refuse_other_kinds(model: &Mechanism) -> Result<(), Error> {
+    match model
+        .legs
+        .iter()
+        .position(|l| !l.is_base_actuated_rrr())
+    {
+        None => Ok(()),
+        Some(i) => {
+            let l = &model.legs[i];
+            Err(Error::Invalid(format!(
+                "leg {i} is {} actuated at joint {}: the export writes RRR legs actuated at \
+                 their base only (slide joints for P legs are not written)",
+                l.kind.name(),
+                l.actuated_joint + 1
+            )))
+        }
+    }
+}
+
 /// The mechanism at `pose = (x, y, φ)` as MJCF text (see the module documentation). `source`
 /// names where the mechanism came from, in a comment.
 pub fn mechanism_mjcf(
@@ -201,6 +222,7 @@ pub fn mechanism_mjcf(
     visual: &Visual,
     source: &str,
 ) -> Result<String, Error> {
+    refuse_other_kinds(model)?;
     let lay = Layout::at(model, pose)?;
     let mut out = String::new();
     let _ = writeln!(
