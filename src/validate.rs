@@ -25,6 +25,13 @@
 //!    compute);
 //! 8. `animations` — each scenario moving along its path (`agreement::motion`), added to its
 //!    section as an animated SVG.
+//!
+//! A scenario on the general path (legs of any kind, guides moving: see
+//! [`Scenario::needs_general_path`]) takes its own stages instead: `general_poses` (before
+//! anything is written: every sample through every leg's loop closure, a leg that leaves its
+//! stroke, its reach or its non-singular range there being bad input) and `general_sections`
+//! (the energy of every cell on the general path, its self-checks, and a line for each stage
+//! not run for it, with the reason); its section follows the other scenarios' sections.
 
 use pkm_agreement::benchmarks::BenchmarkRun;
 use pkm_agreement::maps::{self, MapRun};
@@ -272,9 +279,24 @@ pub fn validate_suite(
     out: Option<&Path>,
     progress: &dyn Progress,
 ) -> Result<Validation, Error> {
+    let (fast, general): (Vec<&Scenario>, Vec<&Scenario>) = suite
+        .scenarios
+        .iter()
+        .partition(|s| !s.needs_general_path());
+    let general_poses = general_poses(&general, progress)?;
     if let Some(dir) = out {
         probe_output(dir)?;
     }
+    let fast_suite;
+    let suite = if general.is_empty() {
+        suite
+    } else {
+        fast_suite = Suite {
+            scenarios: fast.into_iter().cloned().collect(),
+            ..suite.clone()
+        };
+        &fast_suite
+    };
     let settings = search_settings(full);
     let raw = engines_and_sweep(suite, progress);
     let scored = score(&suite.scenarios, &raw, progress);
@@ -284,6 +306,9 @@ pub fn validate_suite(
     let study = design_study(suite, progress)?;
     progress.begin("report", 1);
     let mut report = assemble(suite, full, &settings, &raw, scored, maps, optima, &paper)?;
+    let at = suite.scenarios.len().min(report.sections.len());
+    let general = general_sections(&general, &general_poses, progress)?;
+    report.sections.splice(at..at, general);
     report.sections.push(drives_section(&drives)?);
     if let (Some(space), Some(st)) = (&suite.study, &study) {
         let sec = pkm_report::explore::design_study_section(space, st)?;
@@ -296,6 +321,116 @@ pub fn validate_suite(
     };
     progress.end();
     Ok(Validation { report, written })
+}
+
+/// The general path's first stage, before anything is written: every cell of every
+/// general-path scenario visited sample by sample through every leg's loop closure
+/// (`agreement::analytic::path_poses`); a leg out of its stroke, its reach or its non-singular
+/// range at a sample is bad input, an error naming the file, the leg, the field and the sample.
+fn general_poses(
+    scenarios: &[&Scenario],
+    progress: &dyn Progress,
+) -> Result<Vec<Vec<agreement::analytic::PathPoses>>, Error> {
+    let jobs: Vec<(usize, Cell)> = scenarios
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| sweep::cells(*s).into_iter().map(move |c| (k, c)))
+        .collect();
+    if jobs.is_empty() {
+        return Ok(Vec::new());
+    }
+    progress.begin("general path poses", jobs.len() as u64);
+    let visited = jobs
+        .into_par_iter()
+        .map(|(k, c)| {
+            let r = agreement::analytic::path_poses(scenarios[k], &c);
+            progress.advance(1);
+            r.map(|p| (k, p))
+        })
+        .collect::<Result<Vec<_>, Error>>();
+    progress.end();
+    Ok(group(scenarios.len(), visited?))
+}
+
+/// Why a stage is not run for a general-path scenario: (stage, reason), in report order. The
+/// engines (Rapier rig, collision capsules), the maps and optimum search (the fast energy
+/// path), the drives (rotary motors on base revolutes), the paper comparison (Table 2 holds the
+/// paper's three machines off-line) and the animation (it draws RRR legs) take the paper's
+/// family only.
+fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
+    let mut v = vec![
+        (
+            "Rapier simulation".to_string(),
+            "the simulation rig of pkm-engines builds RRR legs on held guides".to_string(),
+        ),
+        (
+            "collision sweep".into(),
+            "the collision model of pkm-engines places RRR links".into(),
+        ),
+        (
+            "energy maps and optimum search".into(),
+            "they run the fast energy path, which takes base-actuated RRR legs on held guides"
+                .into(),
+        ),
+        (
+            "drives".into(),
+            "the drive models are rotary motors on base revolutes with guides held".into(),
+        ),
+        (
+            "pose drawings and animation".into(),
+            "they draw RRR legs on held guides".into(),
+        ),
+    ];
+    if sc.paper_column.is_none() {
+        v.push((
+            "paper comparison".into(),
+            "the paper's Table 2 has no column for this machine".into(),
+        ));
+    }
+    v
+}
+
+/// The general path's sections: per scenario, the energy of every cell on the general path
+/// (in parallel, results in grid order), its self-checks, and the stages not run for it.
+fn general_sections(
+    scenarios: &[&Scenario],
+    poses: &[Vec<agreement::analytic::PathPoses>],
+    progress: &dyn Progress,
+) -> Result<Vec<Section>, Error> {
+    let jobs: Vec<(usize, Cell)> = scenarios
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| sweep::cells(*s).into_iter().map(move |c| (k, c)))
+        .collect();
+    if jobs.is_empty() {
+        return Ok(Vec::new());
+    }
+    progress.begin("general path", jobs.len() as u64);
+    let cells: Vec<(usize, CellOutcome)> = jobs
+        .into_par_iter()
+        .map(|(k, c)| {
+            let r = agreement::analytic::general_cell(scenarios[k], &c);
+            progress.advance(1);
+            (k, (c, r))
+        })
+        .collect();
+    let cells = group(scenarios.len(), cells);
+    let checks: Vec<Vec<Check>> = scenarios
+        .par_iter()
+        .zip(&cells)
+        .zip(poses)
+        .map(|((sc, c), p)| agreement::analytic::general_checks(sc, c, p))
+        .collect();
+    progress.end();
+    scenarios
+        .iter()
+        .zip(cells)
+        .zip(poses)
+        .zip(checks)
+        .map(|(((sc, c), p), ch)| {
+            pkm_report::kinds::general_scenario_section(sc, p, &c, ch, &not_run_for(sc))
+        })
+        .collect()
 }
 
 /// Stage 6: the design space's screening, its front and the reference machines on it (`None`
@@ -612,7 +747,10 @@ struct Paper {
 fn compare_with_paper(suite: &Suite, raw: &Raw) -> Paper {
     let table = &suite.paper_table;
     let all_ok: Vec<CellResult> = raw.ok.iter().flatten().cloned().collect();
-    let primary = suite.scenarios[0].accounting;
+    let primary = suite
+        .scenarios
+        .first()
+        .map_or(Accounting::NoRegeneration, |s| s.accounting);
     let comparison = agreement::paper::compare(table, &all_ok, primary);
     let fitted_ok: Vec<CellResult> = raw.fitted_cells.iter().flat_map(|c| feasible(c)).collect();
     let fitted_failed: Vec<(String, String)> = suite

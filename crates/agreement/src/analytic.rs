@@ -212,3 +212,232 @@ fn per_sample_checks(
         ),
     ]
 }
+
+/// Tolerance of the general path's actuator efforts against the Lagrange reference and, for
+/// RRR legs, against the fast path (relative, round-off of dense solves).
+pub const GENERAL_EFFORT_TOL: f64 = 1e-9;
+/// Tolerance of a leg's loop closure → serial forward kinematics round trip (m|rad).
+pub const LEG_ROUND_TRIP_TOL: f64 = 1e-10;
+
+/// A general-path scenario's path visited sample by sample at one cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathPoses {
+    /// The cell.
+    pub cell: Cell,
+    /// Samples visited (every sample of the trajectory).
+    pub samples: usize,
+    /// Largest loop closure → forward kinematics error over every leg and sample (m|rad).
+    pub round_trip: f64,
+    /// Smallest leg-singularity measure met (dimensionless).
+    pub min_measure: f64,
+    /// Per leg: the smallest and largest slider coordinate met (m), `None` without a P.
+    pub slider_range: Vec<Option<(f64, f64)>>,
+}
+
+/// Offsets of every guide at time `t` from `profiles` (a guide whose δ(t) the optimiser
+/// chooses is at its written offset: `None` profiles).
+fn offsets_at(
+    held: &[f64],
+    profiles: &Option<Vec<pkm_model::chain::GuideProfile>>,
+    t: f64,
+) -> Vec<f64> {
+    match profiles {
+        Some(p) => p.iter().map(|g| g.eval(t).offset).collect(),
+        None => held.to_vec(),
+    }
+}
+
+/// The guides' δ(t) at `cell`, `None` when one is chosen by the optimiser (then every guide is
+/// taken at its written offset for the pose checks).
+fn cell_profiles(
+    sc: &Scenario,
+    cell: &Cell,
+    duration: f64,
+) -> Option<Vec<pkm_model::chain::GuideProfile>> {
+    sc.guide_profiles(duration, cell.delta).ok()
+}
+
+/// Every sample of the path at `cell` through every leg's closed-form loop closure
+/// ([`pkm_model::chain::leg_pose`]) and back through its forward kinematics. Errors (bad
+/// input, [`Error::Scenario`]): a leg that cannot reach a sample, leaves its stroke there or
+/// is singular there (measure below `collision.min_leg_measure`), naming the file, the leg, the
+/// field and the sample.
+pub fn path_poses(sc: &Scenario, cell: &Cell) -> Result<PathPoses, Error> {
+    let model = sc.mechanism_at(cell.delta)?;
+    let traj = sc.trajectory.with_phi(cell.phi).build()?;
+    let profiles = cell_profiles(sc, cell, traj.duration());
+    let held = model.guide_offsets();
+    let mut out = PathPoses {
+        cell: cell.clone(),
+        samples: 0,
+        round_trip: 0.0,
+        min_measure: f64::INFINITY,
+        slider_range: vec![None; model.n_legs()],
+    };
+    for s in traj.samples() {
+        let offsets = offsets_at(&held, &profiles, s.time);
+        let pos = s.motion.pos;
+        for (i, leg) in model.legs.iter().enumerate() {
+            let lp = pkm_scenario::kinds::check_leg_pose(
+                &model,
+                i,
+                &offsets,
+                &pos,
+                sc.collision.min_leg_measure,
+            )
+            .map_err(|(field, reason)| Error::Scenario {
+                file: sc.path.display().to_string(),
+                field,
+                reason: format!(
+                    "{reason}, at sample {} (t = {:.3} s) of the cell {}",
+                    s.index,
+                    s.time,
+                    cell_name(cell)
+                ),
+            })?;
+            let back = pkm_model::chain::leg_forward(leg, lp.base, lp.q);
+            out.round_trip = out.round_trip.max((back - pos).amax());
+            out.min_measure = out.min_measure.min(lp.measure);
+            if let Some(j) = leg.kind.prismatic_joint() {
+                let v = lp.q[j];
+                let r = out.slider_range[i].get_or_insert((v, v));
+                *r = (r.0.min(v), r.1.max(v));
+            }
+        }
+        out.samples += 1;
+    }
+    Ok(out)
+}
+
+/// Energies of one cell on the general path ([`pkm_model::chain::trajectory_energy`]), the
+/// guides following the scenario's δ(t).
+pub fn general_cell(sc: &Scenario, cell: &Cell) -> Result<CellResult, Error> {
+    let model = sc.mechanism_at(cell.delta)?;
+    let traj = sc.trajectory.with_phi(cell.phi).build()?;
+    let profiles = sc.guide_profiles(traj.duration(), cell.delta)?;
+    let mut data = Data::new(&model);
+    let totals = pkm_model::chain::trajectory_energy(&model, &traj, &profiles, &mut data)
+        .map_err(|e| Error::Invalid(format!("{}: cell {}: {e}", sc.name, cell_name(cell))))?;
+    Ok(CellResult {
+        scenario: sc.name.clone(),
+        paper_column: sc.paper_column.clone(),
+        cell: cell.clone(),
+        totals,
+        electrical: None,
+    })
+}
+
+/// Worst relative differences of the general path's efforts against Lagrange and (RRR legs
+/// only) the fast path, and where.
+struct GeneralEfforts {
+    lagrange: f64,
+    fast: Option<f64>,
+    at: String,
+}
+
+fn general_efforts(sc: &Scenario, cell: &Cell) -> Result<GeneralEfforts, Error> {
+    let base = sc.mechanism_at(cell.delta)?;
+    let traj = sc.trajectory.with_phi(cell.phi).build()?;
+    let profiles = cell_profiles(sc, cell, traj.duration());
+    let held = base.guide_offsets();
+    let mut data = Data::new(&base);
+    let rrr = base.is_base_actuated_rrr();
+    let mut out = GeneralEfforts {
+        lagrange: 0.0,
+        fast: rrr.then_some(0.0),
+        at: String::new(),
+    };
+    let n = traj.n_samples();
+    for k in 0..SAMPLES {
+        let s = traj.sample((k * n / SAMPLES + 7).min(n - 1));
+        // Guides held where δ(t) puts them at this instant (the reference formulations hold
+        // their guides): the same mechanism for every formulation.
+        let offsets = offsets_at(&held, &profiles, s.time);
+        let model = base.with_guide_offsets(&offsets)?;
+        let guides: Vec<_> = offsets
+            .iter()
+            .map(|&d| pkm_model::chain::GuideMotion::held(d))
+            .collect();
+        pkm_model::chain::inverse_dynamics(&model, &mut data, &s.motion, &guides)?;
+        let sol = lagrange::inverse_dynamics(&model, &s.motion, &data.inv_weights)?;
+        let mut d = rel_max(&data.tau, &sol.tau);
+        if model.n_guides() > 0 {
+            d = d.max(rel_max(&data.guide_force, &sol.guide_force));
+        }
+        if d >= out.lagrange {
+            out.lagrange = d;
+            out.at = format!("t = {:.3} s", s.time);
+        }
+        if let Some(f) = out.fast.as_mut() {
+            let tau = dynamics::torques(&model, &s.motion)?;
+            *f = f.max(rel_max(&data.tau, tau.as_slice()));
+        }
+    }
+    Ok(out)
+}
+
+/// Self-checks of a general-path scenario (legs of any kind, guides moving or held): every
+/// cell's energy computed, the work–energy balance, every leg's loop closure against its
+/// forward kinematics over every sample, and the general path's efforts against the Lagrange
+/// reference (and against the fast path for RRR legs) at the first cell.
+pub fn general_checks(
+    scenario: &Scenario,
+    cells: &[(Cell, Result<CellResult, Error>)],
+    poses: &[PathPoses],
+) -> Vec<Check> {
+    let name = scenario.name.as_str();
+    let mut out = vec![
+        feasibility_check(name, cells),
+        work_energy_check(name, cells),
+    ];
+    let worst = poses.iter().map(|p| p.round_trip).fold(0.0, f64::max);
+    let samples: usize = poses.iter().map(|p| p.samples).sum();
+    out.push(Check::at_most(
+        name,
+        "leg loop closure -> forward kinematics round trip",
+        if samples > 0 { worst } else { f64::NAN },
+        LEG_ROUND_TRIP_TOL,
+        "m|rad",
+        format!(
+            "every leg at {samples} samples over {} cells",
+            poses.len()
+        ),
+    ));
+    let Some((c, _)) = cells.first() else {
+        out.push(Check::claim(name, "general path vs Lagrange multipliers (rel.)", false, "no cell"));
+        return out;
+    };
+    match general_efforts(scenario, c) {
+        Ok(e) => {
+            out.push(Check::at_most(
+                name,
+                "general path vs Lagrange multipliers (rel.)",
+                e.lagrange,
+                GENERAL_EFFORT_TOL,
+                "",
+                format!(
+                    "{SAMPLES} samples at {}, guides held where δ(t) is, worst at {}",
+                    cell_name(c),
+                    e.at
+                ),
+            ));
+            if let Some(f) = e.fast {
+                out.push(Check::at_most(
+                    name,
+                    "general path vs fast RRR path (rel.)",
+                    f,
+                    GENERAL_EFFORT_TOL,
+                    "",
+                    format!("{SAMPLES} samples at {}", cell_name(c)),
+                ));
+            }
+        }
+        Err(e) => out.push(Check::claim(
+            name,
+            "general path vs Lagrange multipliers (rel.)",
+            false,
+            e.to_string(),
+        )),
+    }
+    out
+}

@@ -26,6 +26,7 @@ pub mod calibration;
 pub mod drives;
 pub mod engines;
 pub mod explore;
+pub mod kinds;
 pub mod markdown;
 pub mod plots;
 pub mod provenance;

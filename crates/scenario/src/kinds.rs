@@ -281,14 +281,14 @@ fn corner_poses(traj: &TrajectorySpec, phi: f64) -> Vec<Vector3<f64>> {
 
 /// One pose of one leg of `mechanism` (guides at `offsets`, one per guide in leg order): the
 /// leg reaches it, its slider stays in its stroke, and its leg-singularity measure is at least
-/// `min_measure`. The error is (field, reason) naming the leg.
+/// `min_measure`; its pose. The error is (field, reason) naming the leg.
 pub fn check_leg_pose(
     mechanism: &Mechanism,
     leg_index: usize,
     offsets: &[f64],
     pos: &Vector3<f64>,
     min_measure: f64,
-) -> Result<(), FieldError> {
+) -> Result<chain::LegPose, FieldError> {
     let leg = &mechanism.legs[leg_index];
     let p = format!("legs[{leg_index}]");
     let guide_k = mechanism.legs[..leg_index]
@@ -319,7 +319,7 @@ pub fn check_leg_pose(
             ),
         ));
     }
-    Ok(())
+    Ok(lp)
 }
 
 /// Every leg at the trajectory's corner poses, for every orientation of the sweep and every

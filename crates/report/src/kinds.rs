@@ -1,0 +1,199 @@
+//! The section of a scenario on the general path (legs of any kind, guides moving or held):
+//! its joints, the path's poses leg by leg, the energy of every cell, its checks, and the
+//! stages that were not run for it, each with the reason.
+
+use super::markdown::{num, table};
+use super::sections::{self, slug};
+use super::Section;
+use pkm_agreement::analytic::PathPoses;
+use pkm_agreement::paper::deg;
+use pkm_agreement::Check;
+use pkm_model::energy::Accounting;
+use pkm_model::error::Error;
+use pkm_model::mechanism::Joint;
+use pkm_model::sweep::{Cell, CellResult};
+use pkm_scenario::{tables, GuideMotionSpec, Scenario};
+
+/// Every leg's joint string, actuated joint and slider, and every guide's motion.
+fn joints_text(sc: &Scenario) -> String {
+    let mut legs: Vec<String> = sc
+        .mechanism
+        .legs
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let act = match l.actuator_joint_type() {
+                Some(Joint::Prismatic) => format!("actuated at joint {} (P, force in N)", l.actuated_joint + 1),
+                Some(Joint::Revolute) => format!("actuated at joint {} (R, torque in N·m)", l.actuated_joint + 1),
+                None => "passive".into(),
+            };
+            let slider = l
+                .slider
+                .as_ref()
+                .map(|s| {
+                    format!(
+                        ", slide along ({}, {}), stroke [{}, {}] m",
+                        num(s.direction.x),
+                        num(s.direction.y),
+                        num(s.stroke.0),
+                        num(s.stroke.1)
+                    )
+                })
+                .unwrap_or_default();
+            format!("leg {}: {}, {act}{slider}", i + 1, l.kind.name())
+        })
+        .collect();
+    for (k, g) in sc.guide_motions.iter().enumerate() {
+        legs.push(match g {
+            GuideMotionSpec::Fixed => format!("guide {}: fixed", k + 1),
+            GuideMotionSpec::Profile { knots, offsets } => format!(
+                "guide {}: profile δ(t) through {} m at {} of the duration",
+                k + 1,
+                offsets.iter().map(|&v| num(v)).collect::<Vec<_>>().join(", "),
+                knots.iter().map(|&v| num(v)).collect::<Vec<_>>().join(", ")
+            ),
+            GuideMotionSpec::Optimal { knots } => format!(
+                "guide {}: optimal (least-energy δ(t) through {} knots, chosen by the harness)",
+                k + 1,
+                knots.len()
+            ),
+        });
+    }
+    legs.join("; ")
+}
+
+/// The joint strings of the scenario's legs that are not RRR (e.g. `PRR`), for "not run for
+/// PRR legs" lines; `moving guides` when every leg is RRR.
+pub fn kinds_label(sc: &Scenario) -> String {
+    let mut kinds: Vec<&str> = sc
+        .mechanism
+        .legs
+        .iter()
+        .filter(|l| !l.is_base_actuated_rrr())
+        .map(|l| l.kind.name())
+        .collect();
+    kinds.dedup();
+    if kinds.is_empty() {
+        "moving guides".into()
+    } else {
+        format!("{} legs", kinds.join("/"))
+    }
+}
+
+/// The path's poses, cell by cell: samples, round trip, smallest leg measure, slider ranges.
+fn poses_table(poses: &[PathPoses]) -> String {
+    let rows: Vec<Vec<String>> = poses
+        .iter()
+        .map(|p| {
+            let sliders = p
+                .slider_range
+                .iter()
+                .enumerate()
+                .filter_map(|(i, r)| {
+                    r.map(|(lo, hi)| format!("leg {}: [{}, {}]", i + 1, num(lo), num(hi)))
+                })
+                .collect::<Vec<_>>()
+                .join("; ");
+            vec![
+                deg(p.cell.phi.to_degrees()),
+                p.samples.to_string(),
+                num(p.round_trip),
+                num(p.min_measure),
+                if sliders.is_empty() { "—".into() } else { sliders },
+            ]
+        })
+        .collect();
+    table(
+        &[
+            "φ",
+            "samples",
+            "round trip max (m|rad)",
+            "min leg measure",
+            "slider range (m)",
+        ],
+        &rows,
+    )
+}
+
+/// The energy of every cell (J) under every accounting, and the peak actuator effort.
+fn energy_table(cells: &[(Cell, Result<CellResult, Error>)]) -> String {
+    let rows: Vec<Vec<String>> = cells
+        .iter()
+        .map(|(c, r)| {
+            let mut row = vec![deg(c.phi.to_degrees())];
+            match r {
+                Ok(r) => {
+                    row.extend(r.totals.energy.iter().map(|&e| num(e)));
+                    row.push(num(r.totals.peak_torque.iter().cloned().fold(0.0, f64::max)));
+                }
+                Err(e) => {
+                    row.push(format!("failed: {e}"));
+                    row.extend(std::iter::repeat_n(String::new(), Accounting::ALL.len()));
+                }
+            }
+            row
+        })
+        .collect();
+    let mut header = vec!["φ"];
+    header.extend(Accounting::ALL.iter().map(|a| a.name()));
+    header.push("peak actuator effort (N or N·m)");
+    table(&header, &rows)
+}
+
+/// The section of a general-path scenario: its assumptions and joints, the poses along its
+/// path, its energies, its checks, and one line per stage not run (`not_run`: stage, reason).
+pub fn general_scenario_section(
+    sc: &Scenario,
+    poses: &[PathPoses],
+    cells: &[(Cell, Result<CellResult, Error>)],
+    checks: Vec<Check>,
+    not_run: &[(String, String)],
+) -> Result<Section, Error> {
+    let mut sec = Section::new(format!("Scenario `{}`", sc.name));
+    sec.scenario = Some(sc.name.clone());
+    if !sc.description.is_empty() {
+        sec.text(sc.description.clone());
+    }
+    sections::scenario_assumptions(&mut sec, sc);
+    sec.assume(format!("{}: joints", sc.name), joints_text(sc));
+    let mut a = Section::new("Analytic model (general path)");
+    a.scenario = Some(sc.name.clone());
+    let ok: Vec<CellResult> = cells
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok().cloned())
+        .collect();
+    a.text(format!(
+        "Every leg's closed-form loop closure at every sample of the path (stroke, reach and \
+         leg singularity checked at load), by cell:\n\n{}",
+        poses_table(poses)
+    ));
+    a.text(format!(
+        "{} cells, {} computed on the general path. Total energy (J) under every accounting, \
+         primary `{}`:\n\n{}",
+        cells.len(),
+        ok.len(),
+        sc.accounting.name(),
+        energy_table(cells)
+    ));
+    if !ok.is_empty() {
+        a.data(
+            format!("{}/sweep.csv", slug(&sc.name)),
+            "the sweep on the general path: every accounting's energy, peak actuator effort \
+             (N·m for an R, N for a P, in the peak_torque column) and guide force",
+            tables::energy_csv(&ok)?,
+        );
+    }
+    a.checks = checks;
+    sec.subsections.push(a);
+    if !not_run.is_empty() {
+        let mut n = Section::new("Stages not run");
+        n.scenario = Some(sc.name.clone());
+        let lines: Vec<String> = not_run
+            .iter()
+            .map(|(stage, why)| format!("- {stage}: not run for {}: {why}", kinds_label(sc)))
+            .collect();
+        n.text(lines.join("\n"));
+        sec.subsections.push(n);
+    }
+    Ok(sec)
+}
