@@ -45,7 +45,10 @@ fn new_scenarios_load_with_their_kinds_and_actuators() {
         let s = bundled(name);
         let m = &s.mechanism;
         assert_eq!(m.n_legs(), 3, "{name}");
-        assert!(!m.is_base_actuated_rrr() && s.needs_general_path(), "{name}");
+        assert!(
+            !m.is_base_actuated_rrr() && s.needs_general_path(),
+            "{name}"
+        );
         for leg in &m.legs {
             assert_eq!(leg.kind, kind, "{name}");
             assert!(leg.actuated && leg.actuated_joint == joint, "{name}");
@@ -74,10 +77,7 @@ fn new_scenarios_load_with_their_kinds_and_actuators() {
     for name in ["3rrr", "4rrr", "prrr_2rrr"] {
         let s = bundled(name);
         assert!(!s.needs_general_path(), "{name}");
-        assert!(s
-            .guide_motions
-            .iter()
-            .all(|g| *g == GuideMotionSpec::Fixed));
+        assert!(s.guide_motions.iter().all(|g| *g == GuideMotionSpec::Fixed));
     }
 }
 
@@ -118,16 +118,29 @@ fn bad_kinds_and_sliders_name_file_leg_and_field() {
     for bad in ["RR", "PPR", "PPP", "RXR", "prr"] {
         let t = prr.replacen("joints = \"PRR\"", &format!("joints = \"{bad}\""), 1);
         let e = load_err(&t);
-        assert_names(&e, &["bad.toml", "legs[0].joints", bad, "\"RPR\"", "\"RRP\""]);
+        assert_names(
+            &e,
+            &["bad.toml", "legs[0].joints", bad, "\"RPR\"", "\"RRP\""],
+        );
     }
-    let t = prr.replacen("direction = [-0.5000000000, 0.8660254038]", "direction = [0.0, 0.0]", 1);
-    assert_names(&load_err(&t), &["bad.toml", "legs[0].slider.direction", "zero"]);
+    let t = prr.replacen(
+        "direction = [-0.5000000000, 0.8660254038]",
+        "direction = [0.0, 0.0]",
+        1,
+    );
+    assert_names(
+        &load_err(&t),
+        &["bad.toml", "legs[0].slider.direction", "zero"],
+    );
     let t = prr.replacen("stroke = [0.0, 0.65]", "stroke = [0.65, 0.65]", 1);
     assert_names(&load_err(&t), &["legs[0].slider.stroke", "min < max"]);
     // A non-unit direction is normalised.
     let t = prr.replacen("direction = [1.0, 0.0]", "direction = [3.0, 0.0]", 1);
     let s = Scenario::from_toml(&t, Path::new("ok.toml")).expect("normalised");
-    assert_eq!(s.mechanism.legs[2].slider.as_ref().unwrap().direction.x, 1.0);
+    assert_eq!(
+        s.mechanism.legs[2].slider.as_ref().unwrap().direction.x,
+        1.0
+    );
     // A stroke the square leaves: named at the corner pose.
     let t = prr.replacen("stroke = [0.0, 0.65]", "stroke = [0.0, 0.3]", 1);
     assert_names(&load_err(&t), &["legs[0].slider.stroke", "stroke", "pose"]);
@@ -151,9 +164,20 @@ fn bad_kinds_and_sliders_name_file_leg_and_field() {
         1,
     );
     assert_names(&load_err(&t), &["legs[0].actuated_joint", "1, 2 or 3"]);
-    let t = rpr.replacen("actuated = true\nactuated_joint = 2", "actuated = false\nactuated_joint = 2", 1);
-    assert_names(&load_err(&t), &["legs[0].actuated_joint", "actuated = false"]);
-    let t = rpr.replacen("stroke = [0.25, 0.70]", "direction = [1.0, 0.0]\nstroke = [0.25, 0.70]", 1);
+    let t = rpr.replacen(
+        "actuated = true\nactuated_joint = 2",
+        "actuated = false\nactuated_joint = 2",
+        1,
+    );
+    assert_names(
+        &load_err(&t),
+        &["legs[0].actuated_joint", "actuated = false"],
+    );
+    let t = rpr.replacen(
+        "stroke = [0.25, 0.70]",
+        "direction = [1.0, 0.0]\nstroke = [0.25, 0.70]",
+        1,
+    );
     assert_names(&load_err(&t), &["legs[0].slider.direction", "RPR"]);
 }
 
@@ -199,12 +223,36 @@ fn guide_motions_load_and_bad_ones_are_named() {
     let e = s.guide_profiles(10.0, None).unwrap_err().to_string();
     assert!(e.contains("optimal"), "{e}");
     for (from, to, field) in [
-        ("knots = [0.0, 0.25", "knots = [0.1, 0.25", "legs[2].guide.knots"),
-        ("knots = [0.0, 0.25, 0.5, 0.75, 1.0]", "knots = [0.0, 1.0]", "legs[2].guide.knots"),
-        ("motion = \"profile\"", "motion = \"wobble\"", "legs[2].guide.motion"),
-        ("motion = \"profile\"", "motion = \"profile\"\noffset = 0.0", "legs[2].guide.offset"),
-        ("motion = \"profile\"\n", "motion = \"fixed\"\n", "legs[2].guide.knots"),
-        ("offsets = [0.0, 0.05, 0.1, 0.05, 0.0]", "offsets = [0.0, 0.05, 0.9, 0.05, 0.0]", "legs[2]"),
+        (
+            "knots = [0.0, 0.25",
+            "knots = [0.1, 0.25",
+            "legs[2].guide.knots",
+        ),
+        (
+            "knots = [0.0, 0.25, 0.5, 0.75, 1.0]",
+            "knots = [0.0, 1.0]",
+            "legs[2].guide.knots",
+        ),
+        (
+            "motion = \"profile\"",
+            "motion = \"wobble\"",
+            "legs[2].guide.motion",
+        ),
+        (
+            "motion = \"profile\"",
+            "motion = \"profile\"\noffset = 0.0",
+            "legs[2].guide.offset",
+        ),
+        (
+            "motion = \"profile\"\n",
+            "motion = \"fixed\"\n",
+            "legs[2].guide.knots",
+        ),
+        (
+            "offsets = [0.0, 0.05, 0.1, 0.05, 0.0]",
+            "offsets = [0.0, 0.05, 0.9, 0.05, 0.0]",
+            "legs[2]",
+        ),
     ] {
         assert!(online.contains(from), "{from}");
         let e = load_err(&online.replacen(from, to, 1));

@@ -198,6 +198,33 @@ pub fn load(args: &[String], limits: &Limits) -> Result<Vec<Scenario>> {
     Ok(sc)
 }
 
+/// [`load`] for a command that runs the fast path (base-actuated RRR legs, guides held): a
+/// scenario on the general path is refused when named, skipped with a note when it is one of
+/// the bundled scenarios taken by default.
+pub fn load_fast(args: &[String], limits: &Limits, command: &str) -> Result<Vec<Scenario>> {
+    let mut kept = Vec::new();
+    for sc in load(args, limits)? {
+        if !sc.needs_general_path() {
+            kept.push(sc);
+            continue;
+        }
+        let why = format!(
+            "{}: `cargo xtask {command}` runs RRR legs actuated at their base on held guides; \
+             this scenario takes the general path (`cargo xtask validate --scenario {}`)",
+            sc.path.display(),
+            sc.path.display()
+        );
+        if !args.is_empty() {
+            bail!("{why}");
+        }
+        progress(format_args!("skipped {why}"));
+    }
+    if kept.is_empty() {
+        bail!("`cargo xtask {command}`: no scenario left to run");
+    }
+    Ok(kept)
+}
+
 /// Refuses two scenarios of one name.
 pub fn unique_names(sc: &[Scenario]) -> Result<()> {
     for (k, a) in sc.iter().enumerate() {

@@ -22,7 +22,7 @@ pub struct Args {
 pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
     let resolved = output::check_file(&a.out)?;
     let _lock = output::Lock::acquire(&resolved)?;
-    let sc = common::load(&a.scenarios, limits)?;
+    let sc = common::load_fast(&a.scenarios, limits, "energy")?;
     let cells: usize = sc.iter().map(|s| sweep::cells(s).len()).sum();
     common::progress(format_args!("energy: sweeping {cells} cells…"));
     let t0 = std::time::Instant::now();

@@ -28,6 +28,13 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
     let _lock = output::Lock::acquire(&resolved)?;
     let path = common::resolve_one("--scenario", &a.scenario)?;
     let sc = Scenario::from_file_with(&path, limits)?;
+    if sc.needs_general_path() {
+        anyhow::bail!(
+            "{}: `cargo xtask torques` solves RRR legs actuated at their base on held guides; \
+             this scenario takes the general path",
+            path.display()
+        );
+    }
     let st = tables::read_states(&a.states)?;
     let csv = tables::torques_csv(&sc.mechanism, &st, &a.states.display().to_string())?;
     tables::write_atomic(&a.out, &csv)?;

@@ -31,7 +31,11 @@ fn bad_kind_input_exits_2_with_one_line_and_no_output_folder() {
         (
             "kind.toml",
             prr.replacen("joints = \"PRR\"", "joints = \"PPR\"", 1),
-            &["legs[0].joints", "PPR", "\"RRR\", \"PRR\", \"RPR\", \"RRP\""],
+            &[
+                "legs[0].joints",
+                "PPR",
+                "\"RRR\", \"PRR\", \"RPR\", \"RRP\"",
+            ],
         ),
         (
             "direction.toml",

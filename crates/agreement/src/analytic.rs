@@ -386,10 +386,18 @@ pub fn general_checks(
     poses: &[PathPoses],
 ) -> Vec<Check> {
     let name = scenario.name.as_str();
-    let mut out = vec![
-        feasibility_check(name, cells),
-        work_energy_check(name, cells),
-    ];
+    let mut out = vec![feasibility_check(name, cells)];
+    // Said, not passed silently: the balance needs at least one computed cell.
+    out.push(if cells.iter().any(|(_, r)| r.is_ok()) {
+        work_energy_check(name, cells)
+    } else {
+        Check::claim(
+            name,
+            "work-energy |E_net - dKE - dPE| / E_abs",
+            false,
+            "no cell computed on the general path",
+        )
+    });
     let worst = poses.iter().map(|p| p.round_trip).fold(0.0, f64::max);
     let samples: usize = poses.iter().map(|p| p.samples).sum();
     out.push(Check::at_most(
@@ -398,13 +406,15 @@ pub fn general_checks(
         if samples > 0 { worst } else { f64::NAN },
         LEG_ROUND_TRIP_TOL,
         "m|rad",
-        format!(
-            "every leg at {samples} samples over {} cells",
-            poses.len()
-        ),
+        format!("every leg at {samples} samples over {} cells", poses.len()),
     ));
     let Some((c, _)) = cells.first() else {
-        out.push(Check::claim(name, "general path vs Lagrange multipliers (rel.)", false, "no cell"));
+        out.push(Check::claim(
+            name,
+            "general path vs Lagrange multipliers (rel.)",
+            false,
+            "no cell",
+        ));
         return out;
     };
     match general_efforts(scenario, c) {

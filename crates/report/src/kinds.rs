@@ -23,8 +23,13 @@ fn joints_text(sc: &Scenario) -> String {
         .enumerate()
         .map(|(i, l)| {
             let act = match l.actuator_joint_type() {
-                Some(Joint::Prismatic) => format!("actuated at joint {} (P, force in N)", l.actuated_joint + 1),
-                Some(Joint::Revolute) => format!("actuated at joint {} (R, torque in N·m)", l.actuated_joint + 1),
+                Some(Joint::Prismatic) => {
+                    format!("actuated at joint {} (P, force in N)", l.actuated_joint + 1)
+                }
+                Some(Joint::Revolute) => format!(
+                    "actuated at joint {} (R, torque in N·m)",
+                    l.actuated_joint + 1
+                ),
                 None => "passive".into(),
             };
             let slider = l
@@ -49,7 +54,11 @@ fn joints_text(sc: &Scenario) -> String {
             GuideMotionSpec::Profile { knots, offsets } => format!(
                 "guide {}: profile δ(t) through {} m at {} of the duration",
                 k + 1,
-                offsets.iter().map(|&v| num(v)).collect::<Vec<_>>().join(", "),
+                offsets
+                    .iter()
+                    .map(|&v| num(v))
+                    .collect::<Vec<_>>()
+                    .join(", "),
                 knots.iter().map(|&v| num(v)).collect::<Vec<_>>().join(", ")
             ),
             GuideMotionSpec::Optimal { knots } => format!(
@@ -99,7 +108,11 @@ fn poses_table(poses: &[PathPoses]) -> String {
                 p.samples.to_string(),
                 num(p.round_trip),
                 num(p.min_measure),
-                if sliders.is_empty() { "—".into() } else { sliders },
+                if sliders.is_empty() {
+                    "—".into()
+                } else {
+                    sliders
+                },
             ]
         })
         .collect();
@@ -124,7 +137,12 @@ fn energy_table(cells: &[(Cell, Result<CellResult, Error>)]) -> String {
             match r {
                 Ok(r) => {
                     row.extend(r.totals.energy.iter().map(|&e| num(e)));
-                    row.push(num(r.totals.peak_torque.iter().cloned().fold(0.0, f64::max)));
+                    row.push(num(r
+                        .totals
+                        .peak_torque
+                        .iter()
+                        .cloned()
+                        .fold(0.0, f64::max)));
                 }
                 Err(e) => {
                     row.push(format!("failed: {e}"));

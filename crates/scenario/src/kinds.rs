@@ -70,9 +70,7 @@ impl GuideMotionSpec {
 
 /// The accepted joint strings, for messages.
 fn accepted() -> String {
-    LegKind::ALL
-        .map(|k| format!("\"{}\"", k.name()))
-        .join(", ")
+    LegKind::ALL.map(|k| format!("\"{}\"", k.name())).join(", ")
 }
 
 /// `joints = "…"` of leg `p` (default RRR).
@@ -229,7 +227,11 @@ pub(crate) fn parse_guide_motion(
             Ok((spec, offsets[0]))
         }
         "optimal" => {
-            no("offsets", g.offsets.is_some(), "by an optimal motion (it is chosen)")?;
+            no(
+                "offsets",
+                g.offsets.is_some(),
+                "by an optimal motion (it is chosen)",
+            )?;
             let knots = g.knots.ok_or_else(|| {
                 field_err(f("knots"), "missing: the optimal profile's knots (0 to 1)")
             })?;

@@ -312,7 +312,7 @@ impl Scenario {
         })?;
         let trajectory = build_trajectory(&raw.trajectory).map_err(err)?;
         let accounting = parse_accounting(&raw.energy.accounting).map_err(err)?;
-        let sweep = build_sweep(raw.sweep.as_ref(), &mechanism, &trajectory).map_err(err)?;
+        let mut sweep = build_sweep(raw.sweep.as_ref(), &mechanism, &trajectory).map_err(err)?;
         let simulation = raw
             .simulation
             .clone()
@@ -340,6 +340,10 @@ impl Scenario {
         };
         if kinds::needs_general_path(&mechanism, &guide_motions) {
             check_general(&raw, &guide_motions).map_err(err)?;
+            // A moving guide follows its own δ(t): the cells are orientations only.
+            if guide_motions.iter().any(|g| *g != GuideMotionSpec::Fixed) {
+                sweep.delta.clear();
+            }
             kinds::check_corner_poses(
                 &mechanism,
                 &guide_motions,

@@ -196,11 +196,7 @@ fn write_platform(out: &mut String, model: &Mechanism, pose: &Vector3<f64>) {
 /// The export writes the paper's legs (RRR chains actuated at the base, on a guide or not); a
 /// leg of another kind, or actuated at another joint, is refused with its index and kind.
 fn refuse_other_kinds(model: &Mechanism) -> Result<(), Error> {
-    match model
-        .legs
-        .iter()
-        .position(|l| !l.is_base_actuated_rrr())
-    {
+    match model.legs.iter().position(|l| !l.is_base_actuated_rrr()) {
         None => Ok(()),
         Some(i) => {
             let l = &model.legs[i];
