@@ -360,15 +360,7 @@ fn general_poses(
 fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
     let mut v = vec![
         (
-            "Rapier simulation".to_string(),
-            "the simulation rig of pkm-engines builds RRR legs on held guides".to_string(),
-        ),
-        (
-            "collision sweep".into(),
-            "the collision model of pkm-engines places RRR links".into(),
-        ),
-        (
-            "energy maps and optimum search".into(),
+            "energy maps and optimum search".to_string(),
             "they run the fast energy path, which takes base-actuated RRR legs on held guides"
                 .into(),
         ),
@@ -415,6 +407,7 @@ fn general_sections(
         })
         .collect();
     let cells = group(scenarios.len(), cells);
+    let engines = general_engines(scenarios);
     let checks: Vec<Vec<Check>> = scenarios
         .par_iter()
         .zip(&cells)
@@ -427,10 +420,46 @@ fn general_sections(
         .zip(cells)
         .zip(poses)
         .zip(checks)
-        .map(|(((sc, c), p), ch)| {
-            pkm_report::kinds::general_scenario_section(sc, p, &c, ch, &not_run_for(sc))
+        .zip(engines)
+        .map(|((((sc, c), p), ch), (sim, col))| {
+            let mut sec =
+                pkm_report::kinds::general_scenario_section(sc, p, &c, ch, &not_run_for(sc))?;
+            let sim_checks = sim.as_ref().map(simulation_checks).unwrap_or_default();
+            let col_checks = col
+                .as_ref()
+                .map(agreement::collision::checks)
+                .unwrap_or_default();
+            sec.subsections.extend([
+                engines::simulation_section(sc, &sim, sim_checks)?,
+                engines::collision_section(sc, &col, col_checks)?,
+            ]);
+            Ok(sec)
         })
         .collect()
+}
+
+/// The engines on the general-path scenarios: the Rapier simulation at the settings its study
+/// certifies and the collision sweep over φ, per scenario (in parallel, results in order).
+#[allow(clippy::type_complexity)]
+fn general_engines(
+    scenarios: &[&Scenario],
+) -> Vec<(Result<Certified, Error>, Result<CollisionReport, Error>)> {
+    scenarios
+        .par_iter()
+        .map(|sc| {
+            rayon::join(
+                || agreement::study::certify(sc),
+                || collision::validate_scenario(sc),
+            )
+        })
+        .collect()
+}
+
+/// A simulated run's checks and its settings study's.
+fn simulation_checks(c: &Certified) -> Vec<Check> {
+    let mut v = agreement::simulation::checks(&c.report);
+    v.extend(agreement::study::checks(c));
+    v
 }
 
 /// Stage 6: the design space's screening, its front and the reference machines on it (`None`
@@ -613,13 +642,7 @@ fn score(scenarios: &[Scenario], raw: &Raw, progress: &dyn Progress) -> Scored {
             .simulated
             .iter()
             .map(|r| {
-                r.as_ref()
-                    .map(|c| {
-                        let mut v = agreement::simulation::checks(&c.report);
-                        v.extend(agreement::study::checks(c));
-                        v
-                    })
-                    .unwrap_or_default()
+                r.as_ref().map(simulation_checks).unwrap_or_default()
             })
             .collect(),
         collision: raw

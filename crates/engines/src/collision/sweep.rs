@@ -399,7 +399,16 @@ fn sample_position(
         }
         Err(e) => return Err(e),
     }
-    let c = shapes::conditioning(ctx.model, &s.data, &pos)?;
+    // A pose on the very edge of a slider's stroke has a neighbour of the central differences
+    // outside it: at the limit of the workspace, counted with the unreachable poses.
+    let c = match shapes::conditioning(ctx.model, &s.data, &pos) {
+        Ok(c) => c,
+        Err(e) if shapes::cannot_reach(&e) => {
+            row.unreachable += 1;
+            return Ok(());
+        }
+        Err(e) => return Err(e),
+    };
     if c.leg < spec.min_leg_measure || c.parallel < spec.min_parallel_measure {
         row.singular += 1;
     }

@@ -260,6 +260,13 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
         }
     }
     kinds.push((RunKind::TorqueDriven, n_open));
+    // Guides that move during the motion follow the scenario's δ(t); held guides need none.
+    let profiles = if scenario.needs_general_path() {
+        scenario.guide_profiles(traj.duration(), None)?
+    } else {
+        Vec::new()
+    };
+    let moving = profiles.iter().any(|p| !p.is_constant());
     let results: Vec<Result<Run, Error>> = kinds
         .into_par_iter()
         .map(|(kind, samples)| {
@@ -267,13 +274,17 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
             // the same poses.
             let sensors =
                 (spec.sensors && kind == RunKind::MotionDriven).then_some(&scenario.collision);
-            RunBuilder::new(model, &traj, spec)
+            let b = RunBuilder::new(model, &traj, spec)
                 .analytic(&analytic)
                 .samples(samples)
                 .kind(kind)
                 .scenario(&scenario.name)
-                .sensors(sensors)
-                .run()
+                .sensors(sensors);
+            if moving {
+                b.guide_profiles(profiles.clone()).run()
+            } else {
+                b.run()
+            }
         })
         .collect();
     // In order, so the reported error is the same whatever the thread count.
