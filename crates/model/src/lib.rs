@@ -23,6 +23,7 @@ pub mod lagrange;
 mod lanes;
 pub mod mechanism;
 pub mod optimum;
+pub mod redundancy;
 pub mod sweep;
 pub mod trajectory;
 
