@@ -281,9 +281,13 @@ pub fn validate_suite(
     let (maps, optima) = maps_and_optimum(&suite.scenarios, &raw, &settings, progress);
     let paper = compare_with_paper(suite, &raw);
     let drives = drive_studies(&suite.scenarios, &raw, progress);
+    let online = online_redundancy(&suite.scenarios, &optima, progress);
     let study = design_study(suite, progress)?;
     progress.begin("report", 1);
     let mut report = assemble(suite, full, &settings, &raw, scored, maps, optima, &paper)?;
+    if !online.is_empty() {
+        report.sections.push(online_section(&online)?);
+    }
     report.sections.push(drives_section(&drives)?);
     if let (Some(space), Some(st)) = (&suite.study, &study) {
         let sec = pkm_report::explore::design_study_section(space, st)?;
@@ -645,6 +649,59 @@ fn compare_with_paper(suite: &Suite, raw: &Raw) -> Paper {
         fitted_accounting,
         fitted_comparison,
     }
+}
+
+/// A scenario's name and its on-line redundancy run.
+type OnlineRuns = Vec<(String, Result<agreement::online::OnlineRun, Error>)>;
+
+/// Whether `sc` gets the on-line redundancy stage: the paper's (P)RRR+2RRR (a guide, Table 2's
+/// `prrr_2rrr` column).
+fn moves_guide_online(sc: &Scenario) -> bool {
+    sc.mechanism.n_guides() > 0 && sc.paper_column.as_deref() == Some("prrr_2rrr")
+}
+
+/// Stage 5b: the energy-optimal guide motion δ(t) against the best held δ
+/// (`agreement::online`) for each scenario [`moves_guide_online`] selects, at the φ of its
+/// first optimum search (the collision-admissible, energy-optimal orientation).
+fn online_redundancy(
+    scenarios: &[Scenario],
+    optima: &[Vec<Result<Optimum, Error>>],
+    progress: &dyn Progress,
+) -> OnlineRuns {
+    let picked: Vec<(&Scenario, &[Result<Optimum, Error>])> = scenarios
+        .iter()
+        .zip(optima)
+        .filter(|(sc, _)| moves_guide_online(sc))
+        .map(|(sc, o)| (sc, o.as_slice()))
+        .collect();
+    progress.begin("on-line redundancy", picked.len() as u64);
+    let out = picked
+        .par_iter()
+        .map(|(sc, found)| {
+            let r = match found.first() {
+                Some(Ok(o)) => {
+                    let why = format!("the optimum search's φ over the {}", o.space.name);
+                    agreement::online::run(sc, o.phi, &why)
+                }
+                Some(Err(e)) => Err(Error::Invalid(format!("no optimum φ to run at: {e}"))),
+                None => Err(Error::Invalid("no optimum search to take φ from".into())),
+            };
+            progress.advance(1);
+            (sc.name.clone(), r)
+        })
+        .collect();
+    progress.end();
+    out
+}
+
+/// The on-line redundancy section from the runs and their checks.
+fn online_section(runs: &OnlineRuns) -> Result<Section, Error> {
+    let checks = runs
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok())
+        .flat_map(agreement::online::checks)
+        .collect();
+    pkm_report::online::online_section(runs, checks)
 }
 
 /// A scenario's name and its drive study (`None`: no drives).

@@ -8,6 +8,7 @@ pub mod collision;
 pub mod drives;
 pub mod maps;
 pub mod motion;
+pub mod online;
 pub mod paper;
 pub mod reference;
 pub mod sensors;

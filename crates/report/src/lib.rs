@@ -27,6 +27,7 @@ pub mod drives;
 pub mod engines;
 pub mod explore;
 pub mod markdown;
+pub mod online;
 pub mod plots;
 pub mod provenance;
 pub mod sections;
