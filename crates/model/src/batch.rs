@@ -91,6 +91,10 @@ pub fn trajectory_energy_on(
     traj: &Trajectory,
     data: &mut Data,
 ) -> Result<EnergyTotals, Error> {
+    // Legs the kernel's lanes do not model take the general path.
+    if !model.is_base_actuated_rrr() {
+        return energy::trajectory_energy_scalar(model, traj, data);
+    }
     // The first and last samples on the scalar path: their kinetic and potential energies need
     // the joint positions, which the kernel does not keep. The first one runs before the
     // kernel so that an error there is reported first, as on the scalar path.
@@ -119,6 +123,9 @@ pub fn trajectory_energies(
     traj: &Trajectory,
     data: &mut Data,
 ) -> Result<Energies, Error> {
+    if !model.is_base_actuated_rrr() {
+        return Ok(energy::trajectory_energy_scalar(model, traj, data)?.energy);
+    }
     Ok(totals_on(Isa::detect(), model, traj, data)?.energy)
 }
 

@@ -220,8 +220,21 @@ pub struct Drives {
 }
 
 impl Drives {
-    /// Checks the drives against `model`: one per actuated base revolute, every value in range.
+    /// Checks the drives against `model`: RRR legs actuated at the base (others are refused),
+    /// one drive per actuated base revolute, every value in range.
     pub fn check(&self, model: &Mechanism) -> Result<(), Error> {
+        if let Some(i) = model.legs.iter().position(|l| !l.is_base_actuated_rrr()) {
+            let leg = &model.legs[i];
+            return Err(Error::model(
+                format!("legs[{i}]"),
+                format!(
+                    "drives model motors on RRR legs' base revolutes; this leg is {} actuated at \
+                     joint {}",
+                    leg.kind.name(),
+                    leg.actuated_joint
+                ),
+            ));
+        }
         let n_act = model.actuated_legs().count();
         if self.actuators.len() != n_act {
             return Err(Error::model(

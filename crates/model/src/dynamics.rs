@@ -125,7 +125,7 @@ fn solve_torques_with(model: &Mechanism, data: &mut Data, gram: &Sym3) -> Result
 /// Solves `G y = w` for a symmetric positive-definite 3×3 `G` by its adjugate (Cramer's rule);
 /// `None` when `G` is not positive definite to working precision.
 #[inline]
-fn solve_spd3(g: &Sym3, w: &Vector3<f64>) -> Option<Vector3<f64>> {
+pub(crate) fn solve_spd3(g: &Sym3, w: &Vector3<f64>) -> Option<Vector3<f64>> {
     let [a, b, c, d, e, f] = g.0;
     let c00 = d * f - e * e;
     let c01 = c * e - b * f;
@@ -149,9 +149,15 @@ fn solve_spd3(g: &Sym3, w: &Vector3<f64>) -> Option<Vector3<f64>> {
 /// Inverse dynamics of one platform motion sample (eq. 11–13): kinematics, inertia forces,
 /// actuator torques `data.tau` (N·m) and guide forces `data.guide_force` (N).
 ///
+/// A mechanism that is not [`Mechanism::is_base_actuated_rrr`] takes the general path,
+/// [`crate::chain::inverse_dynamics`] with its guides held at their offsets.
+///
 /// Errors: unreachable or singular poses, and a workspace sized for another mechanism
 /// ([`Data::check`]).
 pub fn inverse_dynamics(model: &Mechanism, data: &mut Data, m: &Motion) -> Result<(), Error> {
+    if !model.is_base_actuated_rrr() {
+        return crate::chain::dynamics::inverse_dynamics_held(model, data, m);
+    }
     data.check_sizes(model)?;
     // One fused pass over the legs (the same per-leg kernels as the staged functions in
     // `kinematics`, kept in registers): position, velocity, acceleration, inertia forces.
@@ -239,8 +245,19 @@ pub fn torque_null_space(model: &Mechanism, data: &Data) -> DMatrix<f64> {
 }
 
 /// Kinetic energy of the whole mechanism (J) after [`kinematics::velocity`]:
-/// `Σ ½ m v_G² + ½ I_G ω²` over links and platform.
+/// `Σ ½ m v_G² + ½ I_G ω²` over links and platform. A mechanism that is not
+/// [`Mechanism::is_base_actuated_rrr`] takes [`crate::chain::kinetic_energy`] (guides held), after
+/// [`inverse_dynamics`].
 pub fn kinetic_energy(model: &Mechanism, data: &Data, vel: &Vector3<f64>, phi: f64) -> f64 {
+    if !model.is_base_actuated_rrr() {
+        return crate::chain::energy::kinetic(
+            model,
+            data,
+            vel,
+            phi,
+            crate::chain::dynamics::Guides::Held,
+        );
+    }
     let mut ke = 0.0;
     for (leg, st) in model.legs.iter().zip(&data.legs) {
         let p = &leg.proximal;
@@ -258,8 +275,13 @@ pub fn kinetic_energy(model: &Mechanism, data: &Data, vel: &Vector3<f64>, phi: f
     ke + 0.5 * (pf.mass * v.norm_squared() + pf.inertia * vel.z * vel.z)
 }
 
-/// Gravitational potential energy `−Σ m g·x_G` (J) after [`kinematics::position`] at pose `pos`.
+/// Gravitational potential energy `−Σ m g·x_G` (J) after [`kinematics::position`] at pose `pos`
+/// (a mechanism that is not [`Mechanism::is_base_actuated_rrr`]: after [`inverse_dynamics`],
+/// by [`crate::chain::potential_energy`]).
 pub fn potential_energy(model: &Mechanism, data: &Data, pos: &Vector3<f64>) -> f64 {
+    if !model.is_base_actuated_rrr() {
+        return crate::chain::potential_energy(model, data, pos);
+    }
     let g = model.gravity;
     let mut pe = 0.0;
     for (leg, st) in model.legs.iter().zip(&data.legs) {

@@ -6,6 +6,7 @@
 //! over the uniform samples; eq. (16)'s per-sample energy `E(n) = P(n)·Δt` is what the per-sample
 //! maps show. On rest-to-rest segments both rules agree to `O(Δt²)`.
 
+use crate::chain::GuideProfile;
 use crate::data::Data;
 use crate::dynamics;
 use crate::error::{At, Error};
@@ -73,15 +74,24 @@ pub fn powers(actuator_powers: impl IntoIterator<Item = f64>) -> Energies {
 }
 
 /// Actuator powers at the last inverse-dynamics sample: `τ_i θ̇_i` for each actuated base
-/// revolute, then `f_k v_k` for each actuated guide (`v_k = 0`: guides are held fixed).
+/// revolute (on the general path, [`crate::chain`], each actuated joint's effort times its rate
+/// `q̇_a`), then `f_k v_k` for each actuated guide (`v_k = 0`: guides are held fixed).
 pub fn actuator_powers<'a>(model: &'a Mechanism, data: &'a Data) -> impl Iterator<Item = f64> + 'a {
+    let general = !model.is_base_actuated_rrr();
     let rotary = model
         .legs
         .iter()
         .zip(&data.legs)
         .zip(&data.tau)
-        .filter(|((l, _), _)| l.actuated)
-        .map(|((_, st), &t)| t * st.theta_dot);
+        .zip(&data.chain)
+        .filter(|(((l, _), _), _)| l.actuated)
+        .map(move |(((l, st), &t), c)| {
+            if general {
+                t * c.qd[l.actuated_joint]
+            } else {
+                t * st.theta_dot
+            }
+        });
     let linear = model
         .legs
         .iter()
@@ -174,12 +184,17 @@ pub fn trajectory_energy(
 }
 
 /// [`trajectory_energy`] on the scalar path: [`dynamics::inverse_dynamics`] at every sample,
-/// the reference the batch kernel is held to.
+/// the reference the batch kernel is held to. A mechanism that is not
+/// [`Mechanism::is_base_actuated_rrr`] takes [`crate::chain::trajectory_energy`] with its
+/// guides held ([`held_profiles`]).
 pub fn trajectory_energy_scalar(
     model: &Mechanism,
     traj: &Trajectory,
     data: &mut Data,
 ) -> Result<EnergyTotals, Error> {
+    if !model.is_base_actuated_rrr() {
+        return crate::chain::trajectory_energy(model, traj, &held_profiles(model, traj), data);
+    }
     data.check(model)?;
     let n = model.n_legs();
     let dt = traj.dt;
@@ -235,6 +250,18 @@ pub fn trajectory_energy_scalar(
         min_parallel_measure: min_par,
         samples: traj.n_samples(),
     })
+}
+
+/// One constant [`GuideProfile`] per guide of `model` (in leg order) at its own offset,
+/// lasting `traj`'s duration: the guides held, as the fast paths assume.
+pub fn held_profiles(model: &Mechanism, traj: &Trajectory) -> Vec<GuideProfile> {
+    let t = traj.duration();
+    model
+        .legs
+        .iter()
+        .filter_map(|l| l.guide.as_ref())
+        .map(|g| GuideProfile::constant(g.offset, t))
+        .collect()
 }
 
 /// Eq. (16)'s per-sample energy `E(n) = P(n)·Δt` (J) at every sample, with the platform

@@ -8,7 +8,7 @@
 
 use crate::data::{Data, LegState};
 use crate::error::{Error, Singularity};
-use crate::mechanism::{Leg, Mechanism};
+use crate::mechanism::{Leg, LegKind, Mechanism};
 use nalgebra::{DMatrix, Matrix3, Vector2, Vector3};
 
 /// Platform motion at one instant: pose `(x, y, φ)` of the reference point `c` and its first and
@@ -220,13 +220,28 @@ pub(crate) fn finish_measures(
     Ok(())
 }
 
+/// Refuses a mechanism with a leg that is not RRR: `what` (eq. 1–10) treats every leg as two
+/// links between revolutes.
+fn refuse_other_kinds(model: &Mechanism, what: &str) -> Result<(), Error> {
+    match model.legs.iter().position(|l| l.kind != LegKind::Rrr) {
+        Some(i) => Err(Error::Invalid(format!(
+            "{what} of `{}` handles RRR legs; leg {i} is {} (use pkm_model::chain)",
+            model.name,
+            model.legs[i].kind.name()
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// Inverse position kinematics (eq. 1–10): fills each leg's joints, link directions and
 /// `sin/cos(β−θ)` for the platform pose `pos = (x, y, φ)`.
 ///
 /// Errors: [`Error::Unreachable`] naming the leg when `|A_i B_i|` lies outside `[|l1−l2|, l1+l2]`;
-/// [`Error::Invalid`] for a workspace sized for another mechanism ([`Data::check`]).
+/// [`Error::Invalid`] for a workspace sized for another mechanism ([`Data::check`]) or a leg that
+/// is not RRR (its pose is [`crate::chain::leg_pose`]'s).
 pub fn position(model: &Mechanism, data: &mut Data, pos: &Vector3<f64>) -> Result<(), Error> {
     data.check_sizes(model)?;
+    refuse_other_kinds(model, "inverse position kinematics")?;
     let (c, s) = data.rotation_for(pos.z);
     let centre = Vector2::new(pos.x, pos.y);
     for (i, (leg, st)) in model.legs.iter().zip(data.legs.iter_mut()).enumerate() {
@@ -241,9 +256,25 @@ pub fn position(model: &Mechanism, data: &mut Data, pos: &Vector3<f64>) -> Resul
 /// Row `i` of eq. (11) is `A_i = [e_βᵀ, r_i × e_β]` and `B_ii = l1 sin(β_i − θ_i)`, so
 /// `θ̇_i = A_i ẋ / B_ii`. Also updates the singularity measures over the actuated legs.
 ///
-/// Errors: [`Error::Singular`] when a leg or the actuated `A` is singular.
+/// Errors: [`Error::Singular`] when a leg or the actuated `A` is singular; [`Error::Invalid`]
+/// for a mechanism that is not [`Mechanism::is_base_actuated_rrr`] (its rates are
+/// [`crate::chain::leg_motion`]'s).
 pub fn velocity(model: &Mechanism, data: &mut Data, vel: &Vector3<f64>) -> Result<(), Error> {
     data.check_sizes(model)?;
+    if let Some((i, leg)) = model
+        .legs
+        .iter()
+        .enumerate()
+        .find(|(_, l)| !l.is_base_actuated_rrr())
+    {
+        return Err(Error::Invalid(format!(
+            "velocity kinematics (eq. 11) of `{}` handles RRR legs actuated at the base; leg {i} \
+             is {} actuated at joint {} (use pkm_model::chain)",
+            model.name,
+            leg.kind.name(),
+            leg.actuated_joint
+        )));
+    }
     let inv_len = data.inv_length_scale;
     let threshold = data.thresholds.leg;
     let mut ata = Matrix3::zeros();
@@ -309,8 +340,13 @@ pub struct Conditioning {
     pub parallel_sigma_min: f64,
 }
 
-/// Singularity measures of `A` and `B` (eq. 11) at the last [`position`] call.
+/// Singularity measures of `A` and `B` (eq. 11) at the last [`position`] call; for a mechanism
+/// that is not [`Mechanism::is_base_actuated_rrr`], [`crate::chain::conditioning`] at the last
+/// [`crate::chain::inverse_dynamics`] sample.
 pub fn conditioning(model: &Mechanism, data: &Data) -> Conditioning {
+    if !model.is_base_actuated_rrr() {
+        return crate::chain::conditioning(model, data);
+    }
     let inv_len = 1.0 / model.length_scale();
     let mut ata = Matrix3::zeros();
     let mut leg = f64::INFINITY;
@@ -341,6 +377,7 @@ pub fn forward_kinematics(
     thetas: &[f64],
     guess: Vector3<f64>,
 ) -> Result<Vector3<f64>, Error> {
+    refuse_other_kinds(model, "forward kinematics")?;
     let n = model.n_legs();
     if thetas.len() != n {
         return Err(Error::Invalid(format!(

@@ -4,19 +4,28 @@
 //! paper's base-actuated RRR legs; this module is the general path for every kind. Its
 //! position stage, [`leg_pose`], solves each kind's loop closure in closed form (one quadratic
 //! per leg; eq. 1–10 for RRR) and places the leg's two moving bodies; [`leg_forward`] is the
-//! inverse map, the serial forward kinematics of one leg, used to check the round trip.
+//! inverse map, the serial forward kinematics of one leg, used to check the round trip. The
+//! velocity stage ([`velocity`]) gives every joint's rate and acceleration from the platform's
+//! motion and the guides' (a guide may move, δ(t)); [`dynamics`] the actuator efforts and guide
+//! forces by virtual work (eq. 13); [`energy`] the energies and eq. (15)'s totals.
 
 use crate::error::Error;
 use crate::mechanism::{Leg, LegKind};
 use nalgebra::{Vector2, Vector3};
 
 pub mod dynamics;
+pub mod energy;
 pub mod guide;
+pub mod measures;
 pub mod position;
+pub mod velocity;
 
-pub use dynamics::{inverse_dynamics, trajectory_energy};
+pub use dynamics::inverse_dynamics;
+pub use energy::{actuator_powers, kinetic_energy, potential_energy, trajectory_energy};
 pub use guide::{GuideMotion, GuideProfile};
+pub use measures::conditioning;
 pub use position::{leg_forward, leg_pose, leg_pose_from, poses};
+pub use velocity::{leg_motion, LegMotion, Twist};
 
 /// A rigid body's placement in the base frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
