@@ -161,8 +161,11 @@ pub fn run(sc: &Scenario, phi: f64, phi_source: &str) -> Result<OnlineRun, Error
     let held: Vec<GuideProfile> = (0..model.n_guides())
         .map(|_| GuideProfile::constant(resolution.fixed.delta, full.duration()))
         .collect();
-    let online = redundancy::series(model, &full, &resolution.profiles, stride)?;
-    let fixed = redundancy::series(model, &full, &held, stride)?;
+    let (online, fixed) = rayon::join(
+        || redundancy::series(model, &full, &resolution.profiles, stride),
+        || redundancy::series(model, &full, &held, stride),
+    );
+    let (online, fixed) = (online?, fixed?);
     Ok(OnlineRun {
         scenario: sc.name.clone(),
         phi,
@@ -208,9 +211,13 @@ pub fn checks(run: &OnlineRun) -> Vec<Check> {
             sc,
             "δ(t) outside the stroke",
             outside,
-            0.0,
+            redundancy::RANGE_SLACK,
             "m",
-            format!("δ(t) in [{lo:.5}, {hi:.5}] m, stroke [{a}, {b}] m"),
+            format!(
+                "δ(t) in [{lo:.5}, {hi:.5}] m sampled at {} instants, stroke [{a}, {b}] m; \
+                 tolerance: rounding",
+                r.settings.range_samples + 1
+            ),
         ),
         Check::at_most(
             sc,

@@ -101,7 +101,7 @@ pub struct Settings {
 impl Settings {
     /// Defaults for offsets in `range` (m) with singularity thresholds `(leg, parallel)`: seven
     /// knots (one every sixth of the motion: slow enough for the guide, fine enough for the
-    /// path's pattern), a 10 ms search step, a 13-point held scan, at most 4 sweeps of line
+    /// path's pattern), a 50 ms search step, a 13-point held scan, at most 4 sweeps of line
     /// searches of at most 30 iterations to 0.1 mm, stopping below a 1e-5 relative gain.
     pub fn new(range: (f64, f64), (leg, parallel): (f64, f64)) -> Self {
         Settings {
@@ -109,7 +109,7 @@ impl Settings {
             range,
             min_leg_measure: leg,
             min_parallel_measure: parallel,
-            search_dt: 0.01,
+            search_dt: 0.05,
             fixed_grid: 13,
             max_sweeps: 4,
             max_line_iters: 30,
@@ -320,7 +320,7 @@ impl<'a> Problem<'a> {
 
 /// How far (m) a sampled profile may pass the range's ends: rounding only (the convex-hull
 /// property keeps the spline itself inside, see [`knot_values`]).
-const RANGE_SLACK: f64 = 1e-12;
+pub const RANGE_SLACK: f64 = 1e-12;
 
 /// The offsets at the knots `u` (fractions, from 0 to 1) of the cubic spline whose B-spline
 /// control offsets are `c` (m, one per knot).
@@ -593,8 +593,20 @@ fn finish(
     let held: Vec<GuideProfile> = (0..problem.guides)
         .map(|_| GuideProfile::constant(delta, full.duration()))
         .collect();
-    let fixed = (problem.energy)(full, &held)?;
-    let online = (problem.energy)(full, &profiles);
+    // A descent that took no step leaves the held profile itself (not a copy through more
+    // knots, whose spline rounds differently).
+    if profiles
+        .iter()
+        .all(|p| p.is_constant() && p.offsets()[0] == delta)
+    {
+        let fixed = (problem.energy)(full, &held)?;
+        return Ok((fixed.clone(), held, fixed, false));
+    }
+    let (fixed, online) = rayon::join(
+        || (problem.energy)(full, &held),
+        || (problem.energy)(full, &profiles),
+    );
+    let fixed = fixed?;
     let keep = match &online {
         Ok(t) => {
             t.energy[k] <= fixed.energy[k]
@@ -684,27 +696,6 @@ pub struct Point {
     pub energy: Energies,
 }
 
-/// Actuator powers at the last general-path sample (W): `τ_i q̇_j` of each leg's actuated
-/// joint `j`, then `f_k δ̇_k` of each actuated guide `k`.
-fn chain_powers<'a>(
-    model: &'a Mechanism,
-    data: &'a Data,
-    guides: &'a [GuideMotion],
-) -> impl Iterator<Item = f64> + 'a {
-    let joints = model
-        .legs
-        .iter()
-        .enumerate()
-        .filter(|(_, l)| l.actuated)
-        .map(|(i, l)| data.tau[i] * data.chain[i].qd[l.actuated_joint.min(2)]);
-    let guided = model
-        .guided_legs()
-        .zip(guides)
-        .filter(|(i, _)| model.legs[*i].guide.as_ref().is_some_and(|g| g.actuated))
-        .map(|(i, g)| data.guide_force[i] * g.rate);
-    joints.chain(guided)
-}
-
 /// The motion of `model` along `traj` with guide `k` following `profiles[k]`: every
 /// `stride`-th sample (and the last) as a [`Point`], the energies integrated over every sample.
 /// The inverse dynamics is the general path's ([`chain::inverse_dynamics`]); errors name the
@@ -731,7 +722,7 @@ pub fn series(
                 time: s.time,
             })
         })?;
-        let power = energy::powers(chain_powers(model, &data, &guides));
+        let power = energy::powers(chain::actuator_powers(model, &data, &guides)?);
         if s.index > 0 {
             for k in 0..4 {
                 energy[k] += 0.5 * traj.dt * (prev[k] + power[k]);

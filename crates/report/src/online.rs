@@ -76,6 +76,18 @@ fn run_text(s: &mut Section, run: &OnlineRun) -> Result<(), Error> {
     ));
     s.text(table(&COLUMNS, &rows(run)));
     s.text(search_text(run));
+    if let Some(end) = stroke_end(r) {
+        s.text(format!(
+            "The best held δ is the stroke's {end} end, and no knot of δ(t) moved inward from it \
+             lowered the energy: within this stroke every part of the path wants the guide at \
+             (or beyond) that end, so moving it on-line buys {}.",
+            if run.saving().0 > 0.0 {
+                "little"
+            } else {
+                "nothing"
+            }
+        ));
+    }
     let dir = slug(&run.scenario);
     s.figure(
         format!("{dir}/online_delta.svg"),
@@ -141,6 +153,19 @@ fn rows(run: &OnlineRun) -> Vec<Vec<String>> {
             num(r.totals.min_parallel_measure),
         ],
     ]
+}
+
+/// Which end of the stroke the best held δ sits on (`"upper"`/`"lower"`), when it does and
+/// the on-line search took no step from it.
+fn stroke_end(r: &Resolution) -> Option<&'static str> {
+    let (lo, hi) = r.settings.range;
+    let tol = r.settings.delta_tol;
+    let still = r.line_searches.1 == 0;
+    match r.fixed.delta {
+        d if still && d >= hi - tol => Some("upper"),
+        d if still && d <= lo + tol => Some("lower"),
+        _ => None,
+    }
 }
 
 /// How the search went: steps, knots, counts, and whether it converged.
