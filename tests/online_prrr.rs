@@ -94,4 +94,9 @@ fn wider_stroke_saves_energy() {
     assert!(on < fixed && !r.fell_back, "{on} vs {fixed}");
     let (lo, hi) = r.delta_range();
     assert!(lo >= 0.0 && hi <= 0.6 && hi - lo > 1e-3, "{lo}..{hi}");
+    // The moving guide's run closes its work–energy balance (no gravity, rest to rest).
+    let t = &r.totals;
+    let balance = (t.kinetic.1 - t.kinetic.0) + (t.potential.1 - t.potential.0);
+    let rel = (t.energy[0] - balance).abs() / t.energy[1];
+    assert!(rel <= online::WORK_ENERGY_TOL, "{rel}");
 }

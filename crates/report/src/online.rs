@@ -28,9 +28,10 @@ pub const CSV_HEADER: [&str; 8] = [
 
 /// Figure size (px at 96 px/in): 3.5 in wide, a journal column.
 const FIGURE: (u32, u32) = (336, 224);
-/// Tick labels and axis titles (px): 10 px and 11 px are 7.5 pt and 8.25 pt at 96 px/in.
-const TICK_PX: u32 = 10;
-const LABEL_PX: u32 = 11;
+/// Tick labels and axis titles as asked of plotters (px); its SVG backend writes 0.806 of
+/// them, 9.7 px and 10.5 px: 7.3 pt and 7.9 pt at 96 px/in (a journal's 7 pt floor).
+const TICK_PX: u32 = 12;
+const LABEL_PX: u32 = 13;
 const FONT: &str = "sans-serif";
 
 /// The section from every run (`(scenario, outcome)`, in report order) and their checks.
@@ -278,8 +279,8 @@ fn figure(run: &OnlineRun) -> Result<String, Error> {
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let mut chart = ChartBuilder::on(&root)
             .margin(8)
-            .x_label_area_size(30)
-            .y_label_area_size(44)
+            .x_label_area_size(34)
+            .y_label_area_size(50)
             .build_cartesian_2d(0.0..t_end, lo..hi)
             .map_err(|e| err(&e))?;
         chart
