@@ -28,6 +28,7 @@ pub mod engines;
 pub mod explore;
 pub mod kinds;
 pub mod markdown;
+pub mod online;
 pub mod plots;
 pub mod provenance;
 pub mod sections;
