@@ -645,9 +645,7 @@ fn score(scenarios: &[Scenario], raw: &Raw, progress: &dyn Progress) -> Scored {
         simulation: raw
             .simulated
             .iter()
-            .map(|r| {
-                r.as_ref().map(simulation_checks).unwrap_or_default()
-            })
+            .map(|r| r.as_ref().map(simulation_checks).unwrap_or_default())
             .collect(),
         collision: raw
             .collided

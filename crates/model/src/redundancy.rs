@@ -29,7 +29,7 @@
 //!    what the path costs near each instant, and a knot moves δ only near its own instant, so
 //!    the problem is nearly separable in the offsets: a sweep of 1-D searches gets most of the
 //!    way, and each accepted step strictly lowers the energy (never worse than the start);
-//! 4. [`finish`] — both profiles evaluated at the trajectory's full `dt`; the on-line profile
+//! 4. `finish` — both profiles evaluated at the trajectory's full `dt`; the on-line profile
 //!    is kept only when it is at most the held one's energy there (otherwise the held profile is
 //!    returned, and [`Resolution::fell_back`] says so), so the result is never worse than the
 //!    best fixed δ on the path as written.
