@@ -85,14 +85,20 @@ fn torque_checks(r: &SimulationReport) -> Vec<Check> {
             .filter_map(|run| run.summary.torque[i].map(|e| e.boundary_rel_max))
             .fold(0.0, f64::max);
         let a = i + 1;
+        let q = r.effort_of(i);
+        let (sym, unit) = if q == "force" {
+            ("f", "N")
+        } else {
+            ("τ", "N·m")
+        };
         out.push(Check::at_most(
             sc,
-            format!("actuator {a} torque rel. RMS error"),
+            format!("actuator {a} {q} rel. RMS error"),
             rms,
             t.torque_rel_rms,
             "",
             format!(
-                "{how}; {} {} samples; peak |τ| {:.4} N·m; dt {} s",
+                "{how}; {} {} samples; peak |{sym}| {:.4} {unit}; dt {} s",
                 e.scored,
                 t.scored.name(),
                 e.peak,
@@ -101,7 +107,7 @@ fn torque_checks(r: &SimulationReport) -> Vec<Check> {
         ));
         out.push(Check::at_most(
             sc,
-            format!("actuator {a} torque rel. max error"),
+            format!("actuator {a} {q} rel. max error"),
             e.rel_max,
             t.torque_rel_max,
             "",
@@ -109,7 +115,7 @@ fn torque_checks(r: &SimulationReport) -> Vec<Check> {
         ));
         out.push(Check::at_most(
             sc,
-            format!("actuator {a} torque rel. max error at boundaries"),
+            format!("actuator {a} {q} rel. max error at boundaries"),
             bmax,
             t.boundary_torque_rel_max,
             "",

@@ -563,7 +563,11 @@ pub fn checks(c: &Certified) -> Vec<Check> {
     let torque = c
         .budget
         .iter()
-        .filter(|b| b.name.contains("torque rel. RMS error"))
+        .filter(|b| {
+            ["torque", "force"]
+                .iter()
+                .any(|q| b.name.contains(&format!("{q} rel. RMS error")))
+        })
         .fold(None::<&Budget>, |a, x| match a {
             Some(y) if !(x.value > y.value) => a,
             _ => Some(x),

@@ -158,7 +158,12 @@ const TORQUES_CSV_HEADER: [&str; 6] = [
 /// The torque figure of one run: per actuator one colour, its measured torque solid (wide,
 /// translucent) under its analytic torque dashed, and beneath, in the same colours, the
 /// relative error. The legend names the legs and the two line styles once.
-fn torque_figure(sc: &str, run: &Run, p: &Plotted) -> Result<String, Error> {
+fn torque_figure(
+    sc: &str,
+    run: &Run,
+    p: &Plotted,
+    (quantity, unit): (&str, &str),
+) -> Result<String, Error> {
     let mut upper = Vec::new();
     let mut lower = Vec::new();
     for (k, &leg) in p.legs.iter().enumerate() {
@@ -188,12 +193,12 @@ fn torque_figure(sc: &str, run: &Run, p: &Plotted) -> Result<String, Error> {
         p.t.last().copied().unwrap_or(1.0),
     );
     plots::figure(&plots::Figure {
-        title: format!("{sc}: actuator torques, run {}", run.kind.label()),
+        title: format!("{sc}: actuator {quantity}s, run {}", run.kind.label()),
         x_label: "t (s)".into(),
         x_range: Some(if xr.1 > xr.0 { xr } else { (xr.0, xr.0 + 1.0) }),
         panels: vec![
-            Panel::new("torque (N·m)", upper).height(220),
-            Panel::new("error / peak |τ|", lower).height(110),
+            Panel::new(format!("{quantity} ({unit})"), upper).height(220),
+            Panel::new(error_label(quantity), lower).height(110),
         ],
     })
 }
@@ -248,7 +253,7 @@ pub fn simulation_section(
         sc.accounting.name()
     ));
     s.text(energy_table(&scoring));
-    torque_figures(&mut s, sc, &scoring)?;
+    torque_figures(&mut s, sc, &scoring, r.effort())?;
     s.checks = checks;
     s.assume(
         format!("{}: simulation solver settings", sc.name),
@@ -473,8 +478,47 @@ fn energy_table(scoring: &[&Run]) -> String {
     )
 }
 
+/// The error panel's label: the error relative to the actuator's peak effort.
+fn error_label(quantity: &str) -> String {
+    match quantity {
+        "torque" => "error / peak |τ|".into(),
+        "force" => "error / peak |f|".into(),
+        _ => "error / peak effort".into(),
+    }
+}
+
+/// `torques.csv`'s header for actuators of `quantity` (see [`TORQUES_CSV_HEADER`]): forces in
+/// N for sliders only, efforts in SI units of each joint (N·m for a revolute, N for a slider)
+/// for a mix.
+fn torques_csv_header(quantity: &str) -> [&'static str; 6] {
+    match quantity {
+        "force" => [
+            "run",
+            "t_s",
+            "actuator",
+            "f_analytic_n",
+            "f_measured_n",
+            "rel_error_interior",
+        ],
+        "effort" => [
+            "run",
+            "t_s",
+            "actuator",
+            "effort_analytic_si",
+            "effort_measured_si",
+            "rel_error_interior",
+        ],
+        _ => TORQUES_CSV_HEADER,
+    }
+}
+
 /// One torque figure per scored run into `s`, and the plotted series as one CSV.
-fn torque_figures(s: &mut Section, sc: &Scenario, scoring: &[&Run]) -> Result<(), Error> {
+fn torque_figures(
+    s: &mut Section,
+    sc: &Scenario,
+    scoring: &[&Run],
+    effort: (&str, &str),
+) -> Result<(), Error> {
     let slug = slug(&sc.name);
     let mut rows = Vec::new();
     for run in scoring {
@@ -487,19 +531,20 @@ fn torque_figures(s: &mut Section, sc: &Scenario, scoring: &[&Run]) -> Result<()
         s.figure(
             format!("{slug}/{stem}.svg"),
             format!(
-                "{}: analytic (dashed) vs measured (solid) actuator torque, run {}, one colour \
+                "{}: analytic (dashed) vs measured (solid) actuator {}, run {}, one colour \
                  per leg; beneath, in the same colours, the error over the interior samples (binned to ≤ {MAX_PLOT_POINTS} points, each bin's largest \
                  error kept; boundary samples are left out and scored separately)",
                 sc.name,
+                effort.0,
                 run.kind.label()
             ),
-            torque_figure(&sc.name, run, &p)?,
+            torque_figure(&sc.name, run, &p, effort)?,
         );
     }
     s.data(
         format!("{slug}/torques.csv"),
         "the plotted torque series (binned as in the figures; SI units in the header)",
-        crate::sections::csv_bytes(&TORQUES_CSV_HEADER, &rows)?,
+        crate::sections::csv_bytes(&torques_csv_header(effort.0), &rows)?,
     );
     Ok(())
 }

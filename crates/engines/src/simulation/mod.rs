@@ -65,7 +65,7 @@ pub use sensors::{SensorAgreement, SensorDisagreement};
 use pkm_model::data::Data;
 use pkm_model::error::Error;
 use pkm_model::kinematics;
-use pkm_model::mechanism::Mechanism;
+use pkm_model::mechanism::{Joint, Mechanism};
 use pkm_model::trajectory::Trajectory;
 use pkm_scenario::{Scenario, SimulationSpec, TrajectorySpec};
 use rayon::prelude::*;
@@ -133,8 +133,11 @@ pub struct SimulationReport {
     pub spec: SimulationSpec,
     /// Time step (s).
     pub dt: f64,
-    /// Number of actuated base revolutes.
+    /// Number of actuated joints.
     pub n_actuated: usize,
+    /// Per leg: whether its actuator is a slider (its effort a force in N) rather than a
+    /// revolute (a torque in N·m).
+    pub force_actuators: Vec<bool>,
     /// The motion-driven run with every actuator a position motor.
     pub motion: Run,
     /// Redundancy-split runs (empty with three actuators).
@@ -150,6 +153,29 @@ pub struct SimulationReport {
 }
 
 impl SimulationReport {
+    /// What the actuators' efforts are, for names and labels: `("torque", "N·m")` when every
+    /// actuator is a revolute, `("force", "N")` when every one is a slider, `("effort", "N·m or
+    /// N")` for a mix.
+    pub fn effort(&self) -> (&'static str, &'static str) {
+        let sliders = self.force_actuators.iter().filter(|&&f| f).count();
+        if sliders == 0 {
+            ("torque", "N·m")
+        } else if sliders == self.n_actuated {
+            ("force", "N")
+        } else {
+            ("effort", "N·m or N")
+        }
+    }
+
+    /// The quantity leg `leg`'s actuator exerts: `"force"` for a slider, else `"torque"`.
+    pub fn effort_of(&self, leg: usize) -> &'static str {
+        if self.force_actuators.get(leg).copied().unwrap_or(false) {
+            "force"
+        } else {
+            "torque"
+        }
+    }
+
     /// Whether the mechanism is redundantly actuated (individual torques are then scored from
     /// [`SimulationReport::splits`], energies too).
     pub fn redundant(&self) -> bool {
@@ -303,6 +329,11 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
         spec: spec.clone(),
         dt,
         n_actuated: model.actuated_legs().count(),
+        force_actuators: model
+            .legs
+            .iter()
+            .map(|l| l.actuator_joint_type() == Some(Joint::Prismatic))
+            .collect(),
         motion,
         splits: runs,
         skipped_splits: skipped,
