@@ -357,15 +357,15 @@ fn general_poses(
 }
 
 /// Why a stage is not run for a general-path scenario: (stage, reason), in report order. The
-/// engines (Rapier rig, collision capsules), the maps and optimum search (the fast energy
-/// path), the drives (rotary motors on base revolutes), the paper comparison (Table 2 holds the
-/// paper's three machines off-line) and the animation (it draws RRR legs) take the paper's
-/// family only.
+/// maps and optimum search (not wired to the general path), the drives (rotary motors on base
+/// revolutes), the paper comparison (Table 2 holds the paper's three machines off-line) and the
+/// animation (it draws RRR legs) take the paper's family only.
 fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
     let mut v = vec![
         (
             "energy maps and optimum search".to_string(),
-            "they run the fast energy path, which takes base-actuated RRR legs on held guides"
+            "their stages are not yet wired to the general path (each cell's energy on it is \
+             in the table above)"
                 .into(),
         ),
         (
@@ -373,8 +373,10 @@ fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
             "the drive models are rotary motors on base revolutes with guides held".into(),
         ),
         (
-            "pose drawings and animation".into(),
-            "they draw RRR legs on held guides".into(),
+            "animation".into(),
+            "it draws RRR legs on held guides (the collision section's pose drawings show \
+             these legs)"
+                .into(),
         ),
     ];
     if sc.paper_column.is_none() {
