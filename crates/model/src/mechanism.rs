@@ -20,6 +20,13 @@ pub fn perp(v: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-v.y, v.x)
 }
 
+/// `v` rotated by `phi` (rad): `R(φ) v`.
+#[inline(always)]
+pub fn rotate(phi: f64, v: Vector2<f64>) -> Vector2<f64> {
+    let (s, c) = phi.sin_cos();
+    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+}
+
 /// The planar cross product `a_x b_y − a_y b_x` (the z component of `a × b`).
 #[inline(always)]
 pub fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {

@@ -112,26 +112,6 @@ fn targets(
     Ok((target, offsets))
 }
 
-/// The kinetic energy of the legs' bodies and the platform in state `s` under twist `vel` (J).
-fn kinetic_energy(model: &Mechanism, s: &State, vel: &Vector3<f64>) -> f64 {
-    let pf = &model.platform;
-    let rg = rotate(s.phi(), pf.com);
-    let vc = Vector2::new(vel.x, vel.y) + pkm_model::mechanism::perp(rg) * vel.z;
-    let mut ke = 0.5 * (pf.mass * vc.norm_squared() + pf.inertia * vel.z * vel.z);
-    for (i, leg) in model.legs.iter().enumerate() {
-        for (k, link) in [&leg.proximal, &leg.distal].into_iter().enumerate() {
-            let (vg, w) = s.body_velocity(i, k, link.com);
-            ke += 0.5 * (link.mass * vg.norm_squared() + link.inertia * w * w);
-        }
-    }
-    ke
-}
-
-fn rotate(phi: f64, x: Vector2<f64>) -> Vector2<f64> {
-    let (s, c) = phi.sin_cos();
-    Vector2::new(c * x.x - s * x.y, s * x.x + c * x.y)
-}
-
 /// The state, every leg's actuated-joint rate and its inverse-Jacobian row.
 type KinematicReference = (State, Vec<f64>, Vec<Vector3<f64>>);
 
@@ -172,25 +152,27 @@ fn analytic_sample(
 ) -> Result<Sample, Error> {
     let (target, guide_target) = targets(plant, m, &guides, dt, correct)?;
     let (s, rate, j_act) = kinematic_reference(analytic, m, &guides)?;
-    let (tau, guide) = match given {
-        Some(t) => (t.to_vec(), vec![0.0; analytic.n_legs()]),
-        None => {
-            chain::inverse_dynamics(analytic, data, m, &per_guide(analytic, &guides))?;
-            (data.tau.clone(), data.guide_force.clone())
-        }
-    };
+    // The model's general path fills the joint rates the energies need; given efforts (then no
+    // guide forces) replace its own.
+    let per = per_guide(analytic, &guides);
+    chain::inverse_dynamics(analytic, data, m, &per)?;
+    if let Some(t) = given {
+        data.tau.copy_from_slice(t);
+        data.guide_force.fill(0.0);
+    }
+    let (tau, guide) = (data.tau.clone(), data.guide_force.clone());
     let mut wrench = Vector3::zeros();
     for (i, leg) in analytic.legs.iter().enumerate() {
         if leg.actuated {
             wrench += j_act[i] * tau[i];
         }
     }
-    let power = powers(analytic, &tau, &rate, &guide, &guides);
+    let power = energy::powers(chain::actuator_powers(analytic, data, &per)?);
     Ok(Sample {
         target,
         guide_target,
         joint_b: s.poses.iter().map(|p| p.joint_b).collect(),
-        kinetic: kinetic_energy(analytic, &s, &m.vel),
+        kinetic: chain::kinetic_energy(analytic, data, &m.vel, m.pos.z, &per)?,
         tau,
         guide,
         rate,
@@ -199,25 +181,6 @@ fn analytic_sample(
         power,
         guides,
     })
-}
-
-/// Actuator powers under every accounting: `τ_i q̇_i` of every actuated leg, then `f_k δ̇_k`
-/// of every actuated guide (W).
-fn powers(
-    model: &Mechanism,
-    tau: &[f64],
-    rate: &[f64],
-    guide: &[f64],
-    g: &[GuideMotion],
-) -> energy::Energies {
-    let legs = &model.legs;
-    let rotary = (0..legs.len())
-        .filter(|&i| legs[i].actuated)
-        .map(|i| tau[i] * rate[i]);
-    let linear = (0..legs.len())
-        .filter(|&i| legs[i].guide.as_ref().is_some_and(|x| x.actuated))
-        .map(|i| guide[i] * g[i].rate);
-    energy::powers(rotary.chain(linear))
 }
 
 /// Checks a given effort series ([`RunBuilder::torques`]) against the run.

@@ -27,7 +27,7 @@ pub(crate) use crate::kinds::{base_at, coordinate_change, joint_coordinate, leg_
 use nalgebra::{Vector2, Vector3};
 use pkm_model::chain::{Frame, LegPose};
 use pkm_model::error::Error;
-use pkm_model::mechanism::{Joint, Leg, LegKind, Mechanism};
+use pkm_model::mechanism::{rotate, Joint, Leg, LegKind, Mechanism};
 use pkm_scenario::SimulationSpec;
 use rapier2d_f64::prelude::*;
 
@@ -70,8 +70,6 @@ fn joint_geometry(leg: &Leg, lp: &LegPose) -> [JointGeom; 3] {
 /// The mechanism's position and its directional central differences along a motion: enough
 /// for every body's velocity and every joint's rate at one instant.
 pub(crate) struct State {
-    /// Platform angle φ (rad).
-    phi: f64,
     /// Every leg's pose.
     pub poses: Vec<LegPose>,
     /// At `t − h` and `t + h`, and their platform angles.
@@ -100,7 +98,6 @@ impl State {
             Ok((leg_poses(model, &p, &d)?, p.z))
         };
         Ok(State {
-            phi: pos.z,
             poses: leg_poses(model, pos, offsets)?,
             minus: shifted(-1.0)?,
             plus: shifted(1.0)?,
@@ -119,11 +116,6 @@ impl State {
         let a = joint_coordinate(leg, &self.minus.0[i], self.minus.1, j);
         let b = joint_coordinate(leg, &self.plus.0[i], self.plus.1, j);
         coordinate_change(leg.kind.joints()[j], a, b) / (2.0 * RATE_STEP)
-    }
-
-    /// The platform's angle (rad).
-    pub(crate) fn phi(&self) -> f64 {
-        self.phi
     }
 }
 
@@ -202,11 +194,6 @@ impl Placed {
     fn local(&self, p: Vector2<f64>) -> Vector {
         v(rotate(-self.angle, p - self.origin))
     }
-}
-
-fn rotate(phi: f64, x: Vector2<f64>) -> Vector2<f64> {
-    let (s, c) = phi.sin_cos();
-    Vector2::new(c * x.x - s * x.y, s * x.x + c * x.y)
 }
 
 /// Leg `i`: its base (ground or guide slider), its two bodies and its three joints.

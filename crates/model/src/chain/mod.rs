@@ -69,11 +69,7 @@ pub struct LegPose {
     pub measure: f64,
 }
 
-/// `v` rotated by `phi` (rad).
-pub(crate) fn rotate(phi: f64, v: Vector2<f64>) -> Vector2<f64> {
-    let (s, c) = phi.sin_cos();
-    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
-}
+pub(crate) use crate::mechanism::rotate;
 
 /// Angle of a vector (rad, in (−π, π]).
 pub(crate) fn angle_of(v: Vector2<f64>) -> f64 {
