@@ -35,13 +35,7 @@ pub fn slug(name: &str) -> String {
 }
 
 pub(crate) fn csv_bytes(header: &[&str], rows: &[Vec<String>]) -> Result<Vec<u8>, Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let e = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
-    w.write_record(header).map_err(e)?;
-    for r in rows {
-        w.write_record(r).map_err(e)?;
-    }
-    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+    tables::csv_table(header, rows)
 }
 
 fn opt_fmt(v: Option<f64>) -> String {

@@ -267,6 +267,18 @@ pub fn energy_csv(results: &[CellResult]) -> Result<Vec<u8>, Error> {
     w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
 }
 
+/// The one CSV writer: `header` then `rows`, RFC 4180 quoting, `\n` line ends. Numbers in the
+/// rows are expected to be formatted with [`fmt`], the one number format.
+pub fn csv_table<H: AsRef<str>>(header: &[H], rows: &[Vec<String>]) -> Result<Vec<u8>, Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header.iter().map(|h| h.as_ref()))
+        .map_err(csv_err)?;
+    for r in rows {
+        w.write_record(r).map_err(csv_err)?;
+    }
+    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+}
+
 /// A float formatted for CSV: shortest round-trip representation.
 pub fn fmt(v: f64) -> String {
     format!("{v:e}")
