@@ -32,8 +32,15 @@ def test_bundled_names_load_from_anywhere(tmp_path, monkeypatch):
     assert pk.load("4rrr").actuated == [True] * 4
 
 
+def rrr_only(sc):
+    """Eq. (11-12)'s Jacobian is the base-actuated RRR legs' relation."""
+    if sc.general:
+        pytest.skip(f"{sc.name}: the Jacobian A ẋ = B θ̇ is for base-actuated RRR legs")
+
+
 def test_jacobian_matches_central_differences_of_ik(scenario):
     """θ̇ = J⁻¹ ẋ against central differences of the inverse kinematics along ẋ."""
+    rrr_only(scenario)
     states = path_states(scenario, 20)
     rng = np.random.default_rng(5)
     v = rng.normal(size=(len(states), 3)) * [0.3, 0.3, 0.5]
@@ -52,19 +59,43 @@ def test_jacobian_matches_central_differences_of_ik(scenario):
 
 def test_jacobian_rows_are_a_over_b(scenario):
     """Eq. (11): row i of J⁻¹ is A_i / B_ii."""
+    rrr_only(scenario)
     j = scenario.jacobian(path_states(scenario, 10)[:, :3])
     assert np.allclose(j["inverse_jacobian"], j["a"] / j["b"][:, :, None], rtol=1e-14, atol=0)
 
 
+def test_joint_rates_match_central_differences_of_ik(scenario):
+    """Every leg kind: q̇ (and the body rates θ̇, β̇) against central differences of the
+    inverse kinematics' q along the platform twist, and the dynamics' q equal to the
+    kinematics'."""
+    states = path_states(scenario, 20)
+    rng = np.random.default_rng(9)
+    s9 = states.copy()
+    s9[:, 3:6] = rng.normal(size=(len(states), 3)) * [0.3, 0.3, 0.5]
+    ik = scenario.inverse_kinematics(s9)
+    h = 1e-6
+    plus = scenario.inverse_kinematics(s9[:, :3] + h * s9[:, 3:6])
+    minus = scenario.inverse_kinematics(s9[:, :3] - h * s9[:, 3:6])
+    for key, rate in (("q", "q_dot"), ("theta", "theta_dot"), ("beta", "beta_dot")):
+        d = plus[key] - minus[key]
+        # Angles wrap; lengths (P coordinates, m) are far below π here.
+        fd = np.arctan2(np.sin(d), np.cos(d)) / (2 * h)
+        assert np.abs(fd - ik[rate]).max() <= 1e-6 * max(np.abs(ik[rate]).max(), 1.0), key
+    out = scenario.inverse_dynamics(s9)
+    assert np.array_equal(out["q"], ik["q"]) and np.array_equal(out["q_dot"], ik["q_dot"])
+    assert np.array_equal(out["theta"], out["q"][:, :, 0])
+
+
 def test_torques_supply_the_platform_power(scenario):
-    """Virtual power: Σ τ_i θ̇_i equals d(kinetic energy)/dt of the whole machine, checked
+    """Virtual power: Σ τ_i q̇_a,i (torques times rates, or slider forces times slider
+    speeds) equals d(kinetic energy)/dt of the whole machine, checked
     along the path as ∫ Σ τθ̇ dt over one line = ΔKE = 0 between rests (zero gravity)."""
     t = scenario.trajectory()
     seg = t["segment"]
     first = np.flatnonzero(seg == 0)
     states = t["states"][first[0]: first[-1] + 2]
     out = scenario.inverse_dynamics(states)
-    power = (out["tau"] * out["theta_dot"]).sum(axis=1)
+    power = (out["tau"] * out["actuated_rate"]).sum(axis=1)
     work = np.sum((power[1:] + power[:-1]) * 0.5 * t["dt"])
     peak = np.abs(power).max() * (len(power) - 1) * t["dt"]
     assert abs(work) <= 1e-9 * peak
@@ -72,11 +103,11 @@ def test_torques_supply_the_platform_power(scenario):
 
 def test_energy_integrates_the_batch_powers(scenario):
     """The library's energy (every accounting) equals the trapezoid rule over the batch API's
-    per-sample powers τ_i θ̇_i."""
+    per-sample powers τ_i q̇_a,i (the general path's too: forces times slider speeds)."""
     e = scenario.energy()
     t = scenario.trajectory()
     out = scenario.inverse_dynamics(t["states"])
-    p = out["tau"] * out["theta_dot"]
+    p = out["tau"] * out["actuated_rate"]
     w = np.full(len(p), t["dt"])
     w[[0, -1]] *= 0.5
     ways = {
@@ -117,6 +148,28 @@ def test_batch_layout_does_not_matter(scenario):
     c = scenario.inverse_dynamics(states.tolist())
     for k in a:
         assert np.array_equal(a[k], b[k]) and np.array_equal(a[k], c[k])
+
+
+def test_jacobian_of_a_general_leg_is_an_error_naming_it():
+    """The RRR Jacobian of a 3PRR is a one-line error naming the leg, not numbers."""
+    sc = pk.load("3prr")
+    with pytest.raises(pk.PkmError, match="leg 0 is PRR") as e:
+        sc.jacobian(sc.trajectory()["states"][:3])
+    assert "\n" not in str(e.value)
+
+
+def test_slider_efforts_are_forces():
+    """The 3PRR's and 3RPR's actuators are slides (joint 1 and joint 2): their efforts are
+    forces (N), and the rate they multiply in the power is the slide's speed (m/s), q̇ of the
+    actuated joint."""
+    for name in ("3prr", "3rpr"):
+        sc = pk.load(name)
+        assert sc.general and sc.leg_kinds == [name[1:].upper()] * 3
+        assert sc.actuated_joints == [0 if name == "3prr" else 1] * 3
+        st = path_states(sc, 5)
+        out = sc.inverse_dynamics(st)
+        j = sc.actuated_joints[0]
+        assert np.array_equal(out["actuated_rate"], out["q_dot"][:, :, j])
 
 
 def test_errors_name_their_cause(tmp_path):

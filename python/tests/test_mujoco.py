@@ -6,8 +6,14 @@ the loop-closure forces together: ``qfrc_inverse = S_a u + J_cᵀ λ`` with ``J_
 ``efc_J`` that belong to the ``connect`` equalities. With ``N`` a basis of the null space of
 ``J_c`` (the closed chain's admissible velocities), ``Nᵀ qfrc_inverse = Nᵀ S_a u`` no longer
 contains λ, so whatever (soft) constraint force MuJoCo put into ``qfrc_inverse`` drops out.
-The base-hinge torques are the minimum-norm solution of that system with the guides held
-(as the package splits redundant actuation), then the guide forces follow from the full system.
+The actuator efforts (torques on hinges, forces in N on slides: the same projection) are the
+minimum-norm solution of that system with the guides held (as the package splits redundant
+actuation), then the guide forces follow from the full system.
+
+Every leg kind is exported: an RRR leg's joints are ``legK_theta`` and ``legK_elbow``, the other
+kinds' ``legK_q1``, ``legK_q2``, ``legK_q3`` after their joint coordinates q (the package's
+``q``), each an increment from the written pose; the joint the ``connect`` closure stands for
+(the platform revolute; an RRP leg's revolute at M) is not written.
 """
 
 from pathlib import Path
@@ -37,6 +43,22 @@ def null_space(j, rtol=1e-12):
     return vt[rank:].T
 
 
+def closure_joint(kind):
+    """Index of the leg joint the export's ``connect`` closure stands for."""
+    return 1 if kind == "RRP" else 2
+
+
+def joint_names(sc, k):
+    """Leg ``k``'s (0-based) written MJCF joints: {coordinate index j: joint name}."""
+    kind = sc.leg_kinds[k]
+    if kind == "RRR":
+        names = {0: f"leg{k + 1}_theta", 1: f"leg{k + 1}_elbow"}
+    else:
+        names = {j: f"leg{k + 1}_q{j + 1}" for j in range(3)}
+    names.pop(closure_joint(kind), None)
+    return names
+
+
 class Exported:
     """The exported MJCF loaded in MuJoCo, with the joint addresses of every leg."""
 
@@ -46,27 +68,32 @@ class Exported:
         xml = sc.to_mjcf((pose[0], pose[1], np.degrees(pose[2])))
         self.m = mujoco.MjModel.from_xml_string(xml)
         self.d = mujoco.MjData(self.m)
-        ik0 = sc.inverse_kinematics(self.pose[None, :])
-        self.theta0, self.beta0 = ik0["theta"][0], ik0["beta"][0]
+        self.q0 = sc.inverse_kinematics(self.pose[None, :])["q"][0]
         dof = lambda name: int(self.m.jnt_dofadr[self.m.joint(name).id])
         n = sc.n_legs
-        self.theta = [dof(f"leg{k + 1}_theta") for k in range(n)]
-        self.elbow = [dof(f"leg{k + 1}_elbow") for k in range(n)]
+        # (leg, coordinate, dof address, is an angle) of every written leg joint.
+        self.joints = [
+            (k, j, dof(name), sc.leg_kinds[k][j] == "R")
+            for k in range(n)
+            for j, name in joint_names(sc, k).items()
+        ]
         self.guide = [dof(f"leg{k + 1}_guide") for k in sc.guided]
         self.platform = [dof(f"platform_{c}") for c in ("x", "y", "phi")]
-        self.act = [self.theta[k] for k in range(n) if sc.actuated[k]]
+        at = {(k, j): a for k, j, a, _ in self.joints}
+        self.act = [at[(k, j)] for k, j in enumerate(sc.actuated_joints) if j is not None]
+        # Each leg's motor drives the joint of its actuated coordinate.
+        motors = [self.m.actuator(f"leg{k + 1}_motor") for k in range(n) if sc.actuated[k]]
+        assert [int(self.m.jnt_dofadr[a.trnid[0]]) for a in motors] == self.act
         assert self.m.nq == self.m.nv == 3 * n + 3 - n + len(self.guide)
 
     def set_state(self, state, ik, i):
-        """Sets qpos, qvel, qacc from the analytic model at row ``i``."""
+        """Sets qpos, qvel, qacc from the analytic model's joint coordinates at row ``i``."""
         qpos, qvel, qacc = (np.zeros(self.m.nv) for _ in range(3))
-        th, be = ik["theta"][i], ik["beta"][i]
-        qpos[self.theta] = wrap(th - self.theta0)
-        qpos[self.elbow] = wrap((be - th) - (self.beta0 - self.theta0))
-        qvel[self.theta] = ik["theta_dot"][i]
-        qvel[self.elbow] = ik["beta_dot"][i] - ik["theta_dot"][i]
-        qacc[self.theta] = ik["theta_ddot"][i]
-        qacc[self.elbow] = ik["beta_ddot"][i] - ik["theta_ddot"][i]
+        for k, j, a, angle in self.joints:
+            dq = ik["q"][i, k, j] - self.q0[k, j]
+            qpos[a] = wrap(dq) if angle else dq
+            qvel[a] = ik["q_dot"][i, k, j]
+            qacc[a] = ik["q_ddot"][i, k, j]
         qpos[self.platform] = state[0:3] - self.pose
         qvel[self.platform] = state[3:6]
         qacc[self.platform] = state[6:9]
@@ -80,7 +107,7 @@ class Exported:
         return j[rows], np.asarray(d.efc_pos[: d.nefc])[rows]
 
     def actuator_forces(self):
-        """mj_inverse, then the projection: (base-hinge torques, guide forces, closure error,
+        """mj_inverse, then the projection: (actuator efforts, guide forces, closure error,
         velocity-closure error, residual of the projected system)."""
         m, d = self.m, self.d
         mujoco.mj_inverse(m, d)
@@ -89,7 +116,7 @@ class Exported:
         nv = m.nv
         sel = lambda idx: np.eye(nv)[:, idx]
         s_tau, s_guide = sel(self.act), sel(self.guide)
-        # Hinge torques with the guides held: minimum norm, as the package splits them.
+        # Actuator efforts with the guides held: minimum norm, as the package splits them.
         held = np.vstack([jc, s_guide.T]) if self.guide else jc
         n0 = null_space(held)
         tau = np.linalg.pinv(n0.T @ s_tau) @ (n0.T @ f)
@@ -126,7 +153,8 @@ def stressed_states(sc, count=40, seed=11):
 
 
 def cross_check(sc, states):
-    """Max relative error of MuJoCo's projected torques and guide forces against the package."""
+    """Max relative error of MuJoCo's projected actuator efforts (torques or forces) and guide
+    forces against the package."""
     ex = Exported(sc, trajectory_states(sc, 2)[0][:3])
     ours = sc.inverse_dynamics(states)
     ik = sc.inverse_kinematics(states)
@@ -159,7 +187,7 @@ def test_projected_mj_inverse_matches_package_torques(name, delta):
         sc = sc.with_guide_offset(delta)
     states = np.vstack([trajectory_states(sc), stressed_states(sc)])
     err_tau, err_guide, gap, res, n = cross_check(sc, states)
-    print(f"{name} δ={delta}: {n} states, torque rel. max error {err_tau:.3e}, "
+    print(f"{name} δ={delta}: {n} states, effort rel. max error {err_tau:.3e}, "
           f"guide force {err_guide:.3e}, closure {gap:.1e}, projected residual {res:.1e}")
     assert n >= 100
     assert gap < 1e-10, "the state set in MuJoCo does not close the loops"
@@ -209,3 +237,43 @@ def test_exported_mjcf_loads_and_closes(name, tmp_path):
     assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     assert d.nefc == 3 * sc.n_legs
     assert np.abs(d.efc_pos[: d.nefc]).max() < 1e-12
+
+
+def rrp_scenario(tmp_path):
+    """The 3RRR with RRP legs (no bundled machine has them): each platform joint slides in a
+    block on a rail through B̄ pointing away from the platform's centre, swept at φ = 0°, 10°
+    where the rails stay within the links' reach."""
+    import re
+
+    text = (REPO / "scenarios" / "3rrr.toml").read_text()
+    rails = iter(["[0.8660254038, 0.5]", "[-0.8660254038, 0.5]", "[0.0, -1.0]"])
+    legs = text.index("[[legs]]")
+    slider = lambda _: (f'actuated = true\njoints = "RRP"\n[legs.slider]\n'
+                        f"direction = {next(rails)}\nstroke = [-1.0, 1.0]\n")
+    text = text[:legs] + re.sub(r"actuated = true\n", slider, text[legs:], count=3)
+    text = re.sub(r"paper_column = [^\n]*\n", "", text).replace('name = "3rrr"', 'name = "3rrp"')
+    grid = "phi_deg = [0, 10, 20, 30, 45, 60, 70, 80, 90]"
+    assert grid in text
+    path = tmp_path / "3rrp.toml"
+    path.write_text(text.replace(grid, "phi_deg = [0, 10]"))
+    sc = pk.load(path)
+    assert sc.leg_kinds == ["RRP"] * 3 and sc.actuated_joints == [0] * 3
+    return sc
+
+
+def test_rrp_legs_match_mujoco(tmp_path):
+    """RRP legs (the block a child of the platform, closed at the revolute M): the file loads
+    and closes, and MuJoCo's projected torques equal the package's."""
+    sc = rrp_scenario(tmp_path)
+    m = mujoco.MjModel.from_xml_string(sc.to_mjcf())
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    assert m.neq == 3 and m.nu == 3 and d.nefc == 9
+    assert np.abs(d.efc_pos[: d.nefc]).max() < 1e-12
+    states = np.vstack([trajectory_states(sc), stressed_states(sc)])
+    err_tau, _, gap, res, n = cross_check(sc, states)
+    print(f"3rrp: {n} states, effort rel. max error {err_tau:.3e}, closure {gap:.1e}, "
+          f"projected residual {res:.1e}")
+    assert n >= 100
+    assert gap < 1e-10 and res < 1e-9
+    assert err_tau <= 1e-9

@@ -4,6 +4,7 @@
 use nalgebra::Vector3;
 use pkm_harness::dynamics;
 use pkm_harness::kinematics;
+use pkm_harness::model::chain;
 use pkm_harness::{Data, Error, Mechanism, Motion};
 use rayon::prelude::*;
 
@@ -25,16 +26,29 @@ fn at_row(row: usize, e: Error) -> Error {
     Error::Invalid(format!("states row {row}: {e}"))
 }
 
-/// Output of [`inverse_dynamics`]: `n_states × n_legs` (guide forces `× n_guides`), row-major.
+/// Output of [`inverse_dynamics`]: `n_states × n_legs` (guide forces `× n_guides`, joint
+/// coordinates `× 3`), row-major.
 pub struct Dynamics {
-    /// Proximal joint angles `θ_i` (rad).
+    /// Each leg's base joint coordinate `q₁`: the proximal angle `θ_i` (rad) of an RRR, RPR or
+    /// RRP leg, the carriage's travel `s` (m) of a PRR leg.
     pub theta: Vec<f64>,
-    /// Proximal joint rates `θ̇_i` (rad/s).
+    /// `q̇₁` (rad/s or m/s).
     pub theta_dot: Vec<f64>,
-    /// Actuator torques (N·m), zero for unactuated legs; minimum norm for redundant actuation.
+    /// Actuator efforts on each leg's actuated joint: torques (N·m) on revolutes, forces (N) on
+    /// sliders, zero for unactuated legs; minimum norm for redundant actuation.
     pub tau: Vec<f64>,
     /// Force each guide holds along its direction (N), guided legs in leg order.
     pub guide_force: Vec<f64>,
+    /// Joint coordinates `q` of every leg (`n_states × n_legs × 3`, [`LegKind`](pkm_harness::mechanism::LegKind)'s table: rad or
+    /// m).
+    pub q: Vec<f64>,
+    /// `q̇` (rad/s or m/s).
+    pub q_dot: Vec<f64>,
+    /// `q̈` (rad/s² or m/s²).
+    pub q_ddot: Vec<f64>,
+    /// Rate of each leg's actuated joint (rad/s or m/s; zero for unactuated legs): the
+    /// actuators' power is `Σ_i tau_i · actuated_rate_i`.
+    pub actuated_rate: Vec<f64>,
 }
 
 /// Rows per parallel chunk: large enough that scheduling costs nothing per sample.
@@ -51,58 +65,143 @@ fn split_rows<'a>(mut buf: &'a mut [f64], width: usize, bounds: &[usize]) -> Vec
     out
 }
 
+/// One chunk's share of every [`Dynamics`] output.
+struct ChunkOut<'a> {
+    theta: &'a mut [f64],
+    theta_dot: &'a mut [f64],
+    tau: &'a mut [f64],
+    guide_force: &'a mut [f64],
+    q: &'a mut [f64],
+    q_dot: &'a mut [f64],
+    q_ddot: &'a mut [f64],
+    actuated_rate: &'a mut [f64],
+}
+
+/// Leg `i`'s joint coordinates, rates and accelerations after an inverse dynamics solve of
+/// motion `m`: from the general path's chain state, or on the fast path from the RRR angles
+/// (`q = (θ, β − θ, φ − β)` and their derivatives).
+pub(crate) fn leg_coordinates(
+    model: &Mechanism,
+    data: &Data,
+    m: &Motion,
+    i: usize,
+) -> [[f64; 3]; 3] {
+    if !model.is_base_actuated_rrr() {
+        let c = &data.chain[i];
+        return [c.pose.q, c.qd, c.qdd];
+    }
+    let st = &data.legs[i];
+    let (th, be) = (st.theta(), st.beta());
+    [
+        [th, be - th, m.pos.z - be],
+        [
+            st.theta_dot,
+            st.beta_dot - st.theta_dot,
+            m.vel.z - st.beta_dot,
+        ],
+        [
+            st.theta_ddot,
+            st.beta_ddot - st.theta_ddot,
+            m.acc.z - st.beta_ddot,
+        ],
+    ]
+}
+
 /// One chunk of [`inverse_dynamics`]: rows `first..` of `states` into the chunk's outputs.
 fn dynamics_chunk(
     model: &Mechanism,
     guides: &[usize],
     first: usize,
     states: &[f64],
-    (theta, theta_dot, tau, guide_force): (&mut [f64], &mut [f64], &mut [f64], &mut [f64]),
+    out: ChunkOut<'_>,
 ) -> Result<(), Error> {
     let n = model.n_legs();
     let k = guides.len();
     let mut data = Data::new(model);
     for (j, row) in states.chunks_exact(9).enumerate() {
-        dynamics::inverse_dynamics(model, &mut data, &motion(row))
-            .map_err(|e| at_row(first + j, e))?;
-        for (i, st) in data.legs.iter().enumerate() {
-            theta[j * n + i] = st.theta();
-            theta_dot[j * n + i] = st.theta_dot;
+        let m = motion(row);
+        dynamics::inverse_dynamics(model, &mut data, &m).map_err(|e| at_row(first + j, e))?;
+        for (i, leg) in model.legs.iter().enumerate() {
+            let [q, qd, qdd] = leg_coordinates(model, &data, &m, i);
+            let at = j * n + i;
+            out.theta[at] = q[0];
+            out.theta_dot[at] = qd[0];
+            out.q[3 * at..3 * at + 3].copy_from_slice(&q);
+            out.q_dot[3 * at..3 * at + 3].copy_from_slice(&qd);
+            out.q_ddot[3 * at..3 * at + 3].copy_from_slice(&qdd);
+            out.actuated_rate[at] = if leg.actuated {
+                qd[leg.actuated_joint.min(2)]
+            } else {
+                0.0
+            };
         }
-        tau[j * n..(j + 1) * n].copy_from_slice(&data.tau);
+        out.tau[j * n..(j + 1) * n].copy_from_slice(&data.tau);
         for (g, &i) in guides.iter().enumerate() {
-            guide_force[j * k + g] = data.guide_force[i];
+            out.guide_force[j * k + g] = data.guide_force[i];
         }
     }
     Ok(())
 }
 
-/// Inverse dynamics (eq. 11–13) of every state row (9 values each), in parallel chunks. Each
-/// row is computed on its own, so the numbers do not depend on the thread count; a failing row
-/// is reported as the lowest failing row.
+/// Inverse dynamics (eq. 11–13) of every state row (9 values each), in parallel chunks: the
+/// fast path for base-actuated RRR legs, the general path ([`pkm_harness::model::chain`],
+/// guides held) for legs of any kind. Each row is computed on its own, so the numbers do not
+/// depend on the thread count; a failing row is reported as the lowest failing row.
 pub fn inverse_dynamics(model: &Mechanism, states: &[f64]) -> Result<Dynamics, Error> {
     let n = model.n_legs();
     let rows = states.len() / 9;
     let guides: Vec<usize> = model.guided_legs().collect();
     let k = guides.len();
+    let zeros = |w: usize| vec![0.0; rows * w];
     let mut out = Dynamics {
-        theta: vec![0.0; rows * n],
-        theta_dot: vec![0.0; rows * n],
-        tau: vec![0.0; rows * n],
-        guide_force: vec![0.0; rows * k],
+        theta: zeros(n),
+        theta_dot: zeros(n),
+        tau: zeros(n),
+        guide_force: zeros(k),
+        q: zeros(3 * n),
+        q_dot: zeros(3 * n),
+        q_ddot: zeros(3 * n),
+        actuated_rate: zeros(n),
     };
     let bounds: Vec<usize> = (0..rows)
         .step_by(CHUNK_ROWS)
         .chain(std::iter::once(rows))
         .collect();
-    let chunks: Vec<_> = bounds
-        .windows(2)
-        .zip(split_rows(&mut out.theta, n, &bounds))
-        .zip(split_rows(&mut out.theta_dot, n, &bounds))
-        .zip(split_rows(&mut out.tau, n, &bounds))
-        .zip(split_rows(&mut out.guide_force, k, &bounds))
-        .map(|((((w, a), b), c), d)| (w[0], w[1], (a, b, c, d)))
-        .collect();
+    let mut theta = split_rows(&mut out.theta, n, &bounds).into_iter();
+    let mut theta_dot = split_rows(&mut out.theta_dot, n, &bounds).into_iter();
+    let mut tau = split_rows(&mut out.tau, n, &bounds).into_iter();
+    let mut guide_force = split_rows(&mut out.guide_force, k, &bounds).into_iter();
+    let mut q = split_rows(&mut out.q, 3 * n, &bounds).into_iter();
+    let mut q_dot = split_rows(&mut out.q_dot, 3 * n, &bounds).into_iter();
+    let mut q_ddot = split_rows(&mut out.q_ddot, 3 * n, &bounds).into_iter();
+    let mut actuated_rate = split_rows(&mut out.actuated_rate, n, &bounds).into_iter();
+    let mut chunks = Vec::with_capacity(bounds.len());
+    for w in bounds.windows(2) {
+        // Every output was cut at the same bounds, so each yields one slice per window.
+        let (Some(a), Some(b), Some(c), Some(d), Some(e), Some(f), Some(g), Some(h)) = (
+            theta.next(),
+            theta_dot.next(),
+            tau.next(),
+            guide_force.next(),
+            q.next(),
+            q_dot.next(),
+            q_ddot.next(),
+            actuated_rate.next(),
+        ) else {
+            return Err(Error::Invalid("batch outputs cut unevenly".into()));
+        };
+        let outs = ChunkOut {
+            theta: a,
+            theta_dot: b,
+            tau: c,
+            guide_force: d,
+            q: e,
+            q_dot: f,
+            q_ddot: g,
+            actuated_rate: h,
+        };
+        chunks.push((w[0], w[1], outs));
+    }
     let results: Vec<Result<(), Error>> = chunks
         .into_par_iter()
         .map(|(first, end, outs)| {
@@ -145,12 +244,13 @@ pub fn time_inverse_dynamics(
     Ok(secs)
 }
 
-/// Output of [`inverse_kinematics`], `n_states × n_legs` row-major; the rates are empty for
-/// pose-only input.
+/// Output of [`inverse_kinematics`], `n_states × n_legs` row-major (joint coordinates
+/// `× 3`); the rates are empty for pose-only input.
 pub struct Kinematics {
-    /// Proximal link angles `θ_i` (rad).
+    /// Proximal body angles `θ_i` (rad): the proximal link, cylinder or carriage (a carriage
+    /// keeps its rail's direction).
     pub theta: Vec<f64>,
-    /// Distal link angles `β_i` (rad).
+    /// Distal body angles `β_i` (rad): the distal link, rod or block.
     pub beta: Vec<f64>,
     /// `θ̇_i` (rad/s).
     pub theta_dot: Vec<f64>,
@@ -160,26 +260,44 @@ pub struct Kinematics {
     pub theta_ddot: Vec<f64>,
     /// `β̈_i` (rad/s²).
     pub beta_ddot: Vec<f64>,
+    /// Joint coordinates `q` ([`LegKind`](pkm_harness::mechanism::LegKind)'s table; rad or m).
+    pub q: Vec<f64>,
+    /// `q̇` (rad/s or m/s).
+    pub q_dot: Vec<f64>,
+    /// `q̈` (rad/s² or m/s²).
+    pub q_ddot: Vec<f64>,
+}
+
+impl Kinematics {
+    fn with_capacity(cap: usize, rate_cap: usize) -> Self {
+        let v = |c: usize| Vec::with_capacity(c);
+        Kinematics {
+            theta: v(cap),
+            beta: v(cap),
+            theta_dot: v(rate_cap),
+            beta_dot: v(rate_cap),
+            theta_ddot: v(rate_cap),
+            beta_ddot: v(rate_cap),
+            q: v(3 * cap),
+            q_dot: v(3 * rate_cap),
+            q_ddot: v(3 * rate_cap),
+        }
+    }
 }
 
 /// Inverse kinematics (eq. 1–12 and their time derivative) of every row of `width` 3 (poses)
-/// or 9 (states).
+/// or 9 (states): the fast path for base-actuated RRR legs, [`general_kinematics`] otherwise.
 pub fn inverse_kinematics(
     model: &Mechanism,
     states: &[f64],
     width: usize,
 ) -> Result<Kinematics, Error> {
+    if !model.is_base_actuated_rrr() {
+        return general_kinematics(model, states, width);
+    }
     let rates = width == 9;
     let cap = states.len() / width * model.n_legs();
-    let rate_cap = if rates { cap } else { 0 };
-    let mut k = Kinematics {
-        theta: Vec::with_capacity(cap),
-        beta: Vec::with_capacity(cap),
-        theta_dot: Vec::with_capacity(rate_cap),
-        beta_dot: Vec::with_capacity(rate_cap),
-        theta_ddot: Vec::with_capacity(rate_cap),
-        beta_ddot: Vec::with_capacity(rate_cap),
-    };
+    let mut k = Kinematics::with_capacity(cap, if rates { cap } else { 0 });
     let mut data = Data::new(model);
     for (r, row) in states.chunks_exact(width).enumerate() {
         let m = motion(row);
@@ -189,13 +307,54 @@ pub fn inverse_kinematics(
             kinematics::position(model, &mut data, &m.pos).map_err(|e| at_row(r, e))?;
         }
         for st in &data.legs {
-            k.theta.push(st.theta());
-            k.beta.push(st.beta());
+            let (th, be) = (st.theta(), st.beta());
+            k.theta.push(th);
+            k.beta.push(be);
+            k.q.extend([th, be - th, m.pos.z - be]);
             if rates {
                 k.theta_dot.push(st.theta_dot);
                 k.beta_dot.push(st.beta_dot);
                 k.theta_ddot.push(st.theta_ddot);
                 k.beta_ddot.push(st.beta_ddot);
+                let (td, bd) = (st.theta_dot, st.beta_dot);
+                k.q_dot.extend([td, bd - td, m.vel.z - bd]);
+                let (tdd, bdd) = (st.theta_ddot, st.beta_ddot);
+                k.q_ddot.extend([tdd, bdd - tdd, m.acc.z - bdd]);
+            }
+        }
+    }
+    Ok(k)
+}
+
+/// [`inverse_kinematics`] on the general path, guides held: each leg's loop closure
+/// ([`chain::leg_pose`]), and for states its joint and body rates ([`chain::leg_motion`]).
+fn general_kinematics(
+    model: &Mechanism,
+    states: &[f64],
+    width: usize,
+) -> Result<Kinematics, Error> {
+    let rates = width == 9;
+    let cap = states.len() / width * model.n_legs();
+    let mut k = Kinematics::with_capacity(cap, if rates { cap } else { 0 });
+    let threshold = Data::new(model).thresholds.leg;
+    for (r, row) in states.chunks_exact(width).enumerate() {
+        let m = motion(row);
+        let tp = chain::velocity::platform_twist(&m);
+        for (i, leg) in model.legs.iter().enumerate() {
+            let pose = chain::leg_pose(i, leg, &m.pos).map_err(|e| at_row(r, e))?;
+            k.theta.push(pose.bodies[0].angle);
+            k.beta.push(pose.bodies[1].angle);
+            k.q.extend(pose.q);
+            if rates {
+                let held = chain::GuideMotion::held(leg.guide.as_ref().map_or(0.0, |g| g.offset));
+                let lm = chain::leg_motion(i, leg, &pose, (&tp.0, &tp.1), held, threshold)
+                    .map_err(|e| at_row(r, e))?;
+                k.theta_dot.push(lm.body_twist[0].z);
+                k.beta_dot.push(lm.body_twist[1].z);
+                k.theta_ddot.push(lm.body_accel[0].z);
+                k.beta_ddot.push(lm.body_accel[1].z);
+                k.q_dot.extend(lm.qd);
+                k.q_ddot.extend(lm.qdd);
             }
         }
     }
@@ -213,8 +372,22 @@ pub struct Jacobians {
 }
 
 /// The Jacobian relation `A ẋ = B θ̇` (eq. 11–12) at every row's pose (`width` 3 or 9; only the
-/// pose is used). A singular pose is an error naming the row.
+/// pose is used). A singular pose is an error naming the row; a mechanism with a leg that is
+/// not a base-actuated RRR leg is an error naming it (eq. 11–12 are the RRR legs' relation).
 pub fn jacobian(model: &Mechanism, states: &[f64], width: usize) -> Result<Jacobians, Error> {
+    if let Some((i, l)) = model
+        .legs
+        .iter()
+        .enumerate()
+        .find(|(_, l)| !l.is_base_actuated_rrr())
+    {
+        return Err(Error::Invalid(format!(
+            "jacobian: leg {i} is {} actuated at joint {}: eq. (11–12)'s A ẋ = B θ̇ holds for RRR \
+             legs actuated at their base; use inverse_kinematics' q_dot for legs of any kind",
+            l.kind.name(),
+            l.actuated_joint + 1
+        )));
+    }
     let n = model.n_legs();
     let rows = states.len() / width;
     let mut j = Jacobians {

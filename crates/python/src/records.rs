@@ -2,15 +2,16 @@
 //! of them is what `pandas.DataFrame` takes.
 
 use crate::py_err;
-use crate::scenario::resolve;
+use crate::scenario::{energy_cell, resolve};
 use pkm_harness::agreement::{Check, CheckKind};
 use pkm_harness::energy::Accounting;
 use pkm_harness::report::{self, Silent};
 use pkm_harness::scenario::Scenario;
-use pkm_harness::sweep::CellResult;
+use pkm_harness::sweep::{cells as sweep_cells, Cell, CellResult};
 use pkm_harness::{Error, ValidateOptions};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// One sweep cell with the columns of `cargo xtask energy`'s CSV (SI units in the names).
@@ -46,13 +47,22 @@ pub(crate) fn energy_record<'py>(py: Python<'py>, r: &CellResult) -> PyResult<Bo
     Ok(d)
 }
 
-/// Every cell of every scenario's sweep, in parallel, in scenario then grid order.
+/// Every cell of every scenario's sweep, in parallel, in scenario then grid order (each cell
+/// on the fast or the general path, as [`energy_cell`] chooses).
 pub(crate) fn sweep_records<'py>(
     py: Python<'py>,
     scenarios: &[Scenario],
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let jobs: Vec<(&Scenario, Cell)> = scenarios
+        .iter()
+        .flat_map(|s| sweep_cells(s).into_iter().map(move |c| (s, c)))
+        .collect();
     let res = py
-        .detach(|| pkm_harness::sweep::run(scenarios))
+        .detach(|| {
+            jobs.par_iter()
+                .map(|(s, c)| energy_cell(s, c))
+                .collect::<Result<Vec<CellResult>, Error>>()
+        })
         .map_err(py_err)?;
     res.iter().map(|r| cell_record(py, r)).collect()
 }

@@ -16,8 +16,10 @@ use std::path::{Path, PathBuf};
 /// The bundled scenarios, compiled in so that `load("3rrr")` works wherever the package is
 /// installed; a `scenarios/NAME.toml` in the working directory takes precedence, as for the
 /// command line.
-const BUNDLED: [(&str, &str); 3] = [
+const BUNDLED: [(&str, &str); 5] = [
     ("3rrr", include_str!("../../../scenarios/3rrr.toml")),
+    ("3prr", include_str!("../../../scenarios/3prr.toml")),
+    ("3rpr", include_str!("../../../scenarios/3rpr.toml")),
     ("4rrr", include_str!("../../../scenarios/4rrr.toml")),
     (
         "prrr_2rrr",
@@ -44,8 +46,8 @@ pub(crate) fn resolve(source: &Path) -> Result<Scenario, Error> {
     }
 }
 
-/// Loads a scenario: a path to a TOML file, or a bundled name (`"3rrr"`, `"4rrr"`,
-/// `"prrr_2rrr"`). Raises `PkmError` naming the file, field and reason when it is malformed.
+/// Loads a scenario: a path to a TOML file, or a bundled name (`"3rrr"`, `"3prr"`, `"3rpr"`,
+/// `"4rrr"`, `"prrr_2rrr"`). Raises `PkmError` naming the file, field and reason when it is malformed.
 #[pyfunction]
 pub fn load(source: PathBuf) -> PyResult<PyScenario> {
     Ok(PyScenario {
@@ -116,6 +118,17 @@ fn array<'py>(py: Python<'py>, shape: &[usize], v: Vec<f64>) -> PyResult<Bound<'
     Ok(PyArray::from_owned_array(py, a).into_any())
 }
 
+/// Energies of one cell: the fast path's sweep cell, or on the general path
+/// [`pkm_harness::agreement::analytic::general_cell`] (the guides following the scenario's
+/// δ(t)).
+pub(crate) fn energy_cell(sc: &Scenario, cell: &Cell) -> Result<sweep::CellResult, Error> {
+    if sc.needs_general_path() {
+        pkm_harness::agreement::analytic::general_cell(sc, cell)
+    } else {
+        sweep::run_cell(sc, cell)
+    }
+}
+
 /// A loaded scenario: its mechanism, trajectory, sweep grid and settings.
 #[pyclass(name = "Scenario", module = "pkm_harness", frozen)]
 pub struct PyScenario {
@@ -154,10 +167,34 @@ impl PyScenario {
         self.model().n_legs()
     }
 
-    /// Whether each leg's base revolute is actuated.
+    /// Whether each leg is actuated (on its joint [`Self::actuated_joints`]).
     #[getter]
     fn actuated(&self) -> Vec<bool> {
         self.model().legs.iter().map(|l| l.actuated).collect()
+    }
+
+    /// Each leg's joint string from the base to the platform: `"RRR"`, `"PRR"`, `"RPR"` or
+    /// `"RRP"`.
+    #[getter]
+    fn leg_kinds(&self) -> Vec<&'static str> {
+        self.model().legs.iter().map(|l| l.kind.name()).collect()
+    }
+
+    /// Each leg's actuated joint (0-based from the base; the index into `q`), `None` for an
+    /// unactuated leg.
+    #[getter]
+    fn actuated_joints(&self) -> Vec<Option<usize>> {
+        let legs = &self.model().legs;
+        legs.iter()
+            .map(|l| l.actuated.then_some(l.actuated_joint))
+            .collect()
+    }
+
+    /// Whether the scenario takes the general path (a leg that is not a base-actuated RRR leg,
+    /// or a guide that moves), where `tau` holds forces (N) for sliders.
+    #[getter]
+    fn general(&self) -> bool {
+        self.sc.needs_general_path()
     }
 
     /// Indices (0-based) of the legs on a linear guide; the columns of `guide_force`.
@@ -212,6 +249,10 @@ impl PyScenario {
         out.set_item("theta_dot", array(py, &[n, g], d.theta_dot)?)?;
         out.set_item("tau", array(py, &[n, g], d.tau)?)?;
         out.set_item("guide_force", array(py, &[n, k], d.guide_force)?)?;
+        out.set_item("q", array(py, &[n, g, 3], d.q)?)?;
+        out.set_item("q_dot", array(py, &[n, g, 3], d.q_dot)?)?;
+        out.set_item("q_ddot", array(py, &[n, g, 3], d.q_ddot)?)?;
+        out.set_item("actuated_rate", array(py, &[n, g], d.actuated_rate)?)?;
         Ok(out)
     }
 
@@ -228,9 +269,13 @@ impl PyScenario {
             .map_err(py_err)?;
         let shape = [rows.len() / w, model.n_legs()];
         let out = PyDict::new(py);
+        let joints = [shape[0], shape[1], 3];
         out.set_item("theta", array(py, &shape, k.theta)?)?;
         out.set_item("beta", array(py, &shape, k.beta)?)?;
+        out.set_item("q", array(py, &joints, k.q)?)?;
         if w == 9 {
+            out.set_item("q_dot", array(py, &joints, k.q_dot)?)?;
+            out.set_item("q_ddot", array(py, &joints, k.q_ddot)?)?;
             out.set_item("theta_dot", array(py, &shape, k.theta_dot)?)?;
             out.set_item("beta_dot", array(py, &shape, k.beta_dot)?)?;
             out.set_item("theta_ddot", array(py, &shape, k.theta_ddot)?)?;
@@ -308,7 +353,7 @@ impl PyScenario {
             delta,
         };
         let sc = &self.sc;
-        let r = py.detach(|| sweep::run_cell(sc, &cell)).map_err(py_err)?;
+        let r = py.detach(|| energy_cell(sc, &cell)).map_err(py_err)?;
         records::energy_record(py, &r)
     }
 
