@@ -53,6 +53,10 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
             rayon::current_num_threads()
         );
         files.push((format!("{}.csv", r.scenario), collision::table::csv(&r)?));
+        files.push((
+            format!("{}_pairs.csv", r.scenario),
+            collision::table::pairs_csv(&r)?,
+        ));
         for (stem, svg) in collision::svg::limiting_drawings(&r)? {
             files.push((format!("{stem}.svg"), svg.into_bytes()));
         }

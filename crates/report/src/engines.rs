@@ -596,13 +596,16 @@ pub fn collision_rows(r: &CollisionReport) -> Vec<Vec<String>> {
         "analytic vs parry2d".into(),
         format!(
             "{} (pose, pair) samples: {} agree, {} within ±{} m of contact, {} disagree; \
-             max |Δd| where apart {} m",
+             max |Δd| where apart {} m; max |Δ penetration| over the {} samples both call \
+             overlapping (parry's contact query) {} m",
             a.samples,
             a.agree,
             a.in_band,
             sig(r.spec.agreement_band, 2),
             a.failures,
-            sig(a.max_separated_error, 2)
+            sig(a.max_separated_error, 2),
+            a.penetration_samples,
+            sig(a.max_penetration_error, 2)
         ),
     ]);
     rows
@@ -729,14 +732,16 @@ pub fn collision_section(
     s.figure(
         format!("{slug}/collision_clearance.svg"),
         format!(
-            "{}: smallest distance between two bodies on one layer over the square, against φ, \
-             with this scenario's layers (below 0: links overlap; the distance is that of the \
-             links' centre segments less their half-widths, so it bottoms out at minus the two \
-             half-widths where two centre lines cross). Shaded: the requested range and the \
-             feasible band around {:.0}°, dashed: what ends that band. Beneath, the φ ranges \
-             over which the whole square is reachable and non-singular (kinematic), feasible \
-             with this scenario's layers, and the best band with at most k layers (the layer \
-             results and the orientation findings)",
+            "{}: smallest signed distance between two bodies on one layer over the square, \
+             against φ, one curve per layer assignment: every body on one layer, and the best \
+             assignments with at most 2 and 3 layers of the layer results (below 0: two bodies \
+             overlap, by minus the true penetration depth — the shortest translation that \
+             separates them); with this scenario's layers too where they differ from all \
+             three. Shaded: the requested range and the feasible band around {:.0}°, dashed: \
+             what ends that band. Beneath, the φ ranges over which the whole square is \
+             reachable and non-singular (kinematic), feasible with this scenario's layers, and \
+             the best band with at most k layers (the layer results and the orientation \
+             findings)",
             sc.name,
             r.requested.lo.to_degrees()
         ),
@@ -754,8 +759,15 @@ pub fn collision_section(
     }
     s.data(
         format!("{slug}/collision_sweep.csv"),
-        "the sweep, one row per orientation: counts, conditioning, clearance, pairs, agreement",
+        "the sweep, one row per orientation: counts, conditioning, clearance (own layers and \
+         per assignment), agreement",
         collision::table::csv(r)?,
+    );
+    s.data(
+        format!("{slug}/collision_pairs.csv"),
+        "one row per (orientation, pair) touching or overlapping in the plane: layers, \
+         smallest signed distance",
+        collision::table::pairs_csv(r)?,
     );
     s.checks = checks;
     s.assume(
@@ -840,28 +852,36 @@ fn limit_label(l: &collision::sweep::SideLimit) -> &'static str {
 /// result the findings use (where the poses are reachable and non-singular, feasible with the
 /// scenario's layers, and the best band with at most k layers).
 fn clearance_chart(sc: &Scenario, r: &CollisionReport) -> Result<String, Error> {
-    let (phi, clearance): (Vec<f64>, Vec<f64>) = r
-        .rows
-        .iter()
-        .map(|row| {
-            (
-                row.phi.to_degrees(),
-                row.min_clearance.map_or(f64::NAN, |c| c.0 * 1e3),
-            )
-        })
-        .unzip();
+    let phi: Vec<f64> = r.rows.iter().map(|row| row.phi.to_degrees()).collect();
     let xr = (
         phi.first().copied().unwrap_or(-180.0),
         phi.last().copied().unwrap_or(180.0),
     );
-    let mut top = Panel::new(
-        "clearance (mm)",
-        vec![
-            Line::new("contact (0)", vec![xr.0, xr.1], vec![0.0, 0.0]).colour(plots::INK),
-            Line::new("min clearance, own layers", phi, clearance).colour(0),
-        ],
-    )
-    .height(200);
+    let mut lines =
+        vec![Line::new("contact (0)", vec![xr.0, xr.1], vec![0.0, 0.0]).colour(plots::INK)];
+    for (k, c) in r.curves.iter().enumerate() {
+        let y: Vec<f64> = r
+            .rows
+            .iter()
+            .map(|row| {
+                row.clearance
+                    .get(k)
+                    .copied()
+                    .flatten()
+                    .map_or(f64::NAN, |v| v * 1e3)
+            })
+            .collect();
+        lines.push(Line::new(c.name.clone(), phi.clone(), y).colour(CURVE_COLOURS[k % 4]));
+    }
+    if !own_layers_drawn(r) {
+        let y: Vec<f64> = r
+            .rows
+            .iter()
+            .map(|row| row.min_clearance.map_or(f64::NAN, |c| c.0 * 1e3))
+            .collect();
+        lines.push(Line::new("own layers", phi, y).colour(CURVE_COLOURS[r.curves.len() % 4]));
+    }
+    let mut top = Panel::new("signed clearance (mm)", lines).height(220);
     top.bands.push(Band {
         label: format!("requested {}", r.requested.degrees()),
         lo: r.requested.lo.to_degrees(),
@@ -924,6 +944,21 @@ fn clearance_chart(sc: &Scenario, r: &CollisionReport) -> Result<String, Error> 
         x_range: Some(xr),
         panels: vec![top, bars],
     })
+}
+
+/// Palette indices of the clearance curves (the bands and limit marks use 2, 3, 4 and 7).
+const CURVE_COLOURS: [usize; 4] = [0, 1, 5, 6];
+
+/// Whether this scenario's own layers put the same pairs on one layer as one of the drawn
+/// assignment curves (its curve would repeat that one).
+fn own_layers_drawn(r: &CollisionReport) -> bool {
+    let own = r
+        .pairs
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.a.layer(&r.spec) == p.b.layer(&r.spec))
+        .fold(0u128, |m, (k, _)| m | (1u128 << k));
+    r.curves.iter().any(|c| c.same_layer == own)
 }
 
 /// The collision geometry and sweep settings the paper does not give: widths and margin (m),

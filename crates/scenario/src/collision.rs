@@ -35,6 +35,7 @@ pub(crate) struct FileCollision {
     distance_window: Option<f64>,
     requested_phi_deg: Option<[f64; 2]>,
     max_layers: Option<usize>,
+    guide_travel: Option<[f64; 2]>,
 }
 
 /// Planar shape of every link.
@@ -108,6 +109,10 @@ pub struct CollisionSpec {
     pub requested_phi: [f64; 2],
     /// Largest number of layers the best-range search tries. Default 3.
     pub max_layers: usize,
+    /// Extent of a linear guide's rail, as the lowest and highest offset δ it carries the base
+    /// joint to (m; the offset as written is always inside). Default [−0.3, 0.3] m: the
+    /// paper's off-line grid for the (P)RRR+2RRR (Table 2) takes δ up to ±0.3 m.
+    pub guide_travel: [f64; 2],
 }
 
 impl Default for CollisionSpec {
@@ -132,6 +137,7 @@ impl Default for CollisionSpec {
             distance_window: 0.01,
             requested_phi: [0.0, 90.0f64.to_radians()],
             max_layers: 3,
+            guide_travel: [-0.3, 0.3],
         }
     }
 }
@@ -218,7 +224,19 @@ impl FileCollision {
                 format!("must be between 1 and 8, got {max_layers}"),
             ));
         }
+        let guide_travel = self.guide_travel.unwrap_or(d.guide_travel);
+        if !guide_travel.iter().all(|v| v.is_finite()) || guide_travel[0] > guide_travel[1] {
+            return Err((
+                "guide_travel".into(),
+                format!(
+                    "must be two finite offsets (m), the lower first, got [{}, {}]",
+                    num(guide_travel[0]),
+                    num(guide_travel[1])
+                ),
+            ));
+        }
         Ok(CollisionSpec {
+            guide_travel,
             proximal_width,
             distal_width,
             link_shape,

@@ -75,7 +75,20 @@ pub fn body_shape(model: &Mechanism, spec: &CollisionSpec, body: Body) -> Shared
         Body::Proximal(i) => link_shape(spec, model.legs[i].proximal.length, spec.proximal_width),
         Body::Distal(i) => link_shape(spec, model.legs[i].distal.length, spec.distal_width),
         Body::Platform => platform_shape(model, spec),
+        Body::Rail(i) => match super::shapes::rail_segment(&model.legs[i], spec) {
+            Some((a, b)) => link_shape(spec, (b - a).norm(), spec.proximal_width),
+            // A leg without a rail: an empty body far from everything would be wrong, a point
+            // at its base joint is the nearest honest shape (never used: see `Layout`).
+            None => SharedShape::ball(0.0),
+        },
     }
+}
+
+/// World pose of a rail's frame: the middle of its segment `a b`, x along it.
+fn rail_pose(a: nalgebra::Vector2<f64>, b: nalgebra::Vector2<f64>) -> Pose {
+    let m = 0.5 * (a + b);
+    let d = b - a;
+    Pose::new(Vector::new(m.x, m.y), d.y.atan2(d.x))
 }
 
 /// World pose of `body`'s frame at the platform pose `pos = (x, y, φ)`, from the joints of the
@@ -96,14 +109,19 @@ pub fn body_pose(data: &Data, pos: &Vector3<f64>, body: Body) -> Pose {
             link(st.elbow, st.e_beta, 0.5 * (st.joint_b - st.elbow).norm())
         }
         Body::Platform => Pose::new(Vector::new(pos.x, pos.y), pos.z),
+        // Rails are fixed to the ground: [`EngineBodies::fill_poses`] places them.
+        Body::Rail(_) => Pose::IDENTITY,
     }
 }
 
-/// Every body's parry shape, built once for a mechanism.
+/// Every body's parry shape, built once for a mechanism: the moving bodies, then the rails
+/// ([`super::shapes::Layout`]), each rail's world pose fixed.
 #[derive(Clone)]
 pub struct EngineBodies {
     n: usize,
+    bodies: Vec<Body>,
     shapes: Vec<SharedShape>,
+    rail_poses: Vec<Pose>,
     /// For a mechanism that is not all RRR: every leg's two bodies' spans ([`body_span`]);
     /// their poses then come from `Data::chain`.
     spans: Option<Vec<[(f64, f64); 2]>>,
@@ -113,12 +131,16 @@ impl EngineBodies {
     /// Shapes of every body of `model` (body index order).
     pub fn new(model: &Mechanism, spec: &CollisionSpec) -> Self {
         let n = model.n_legs();
+        let layout = super::shapes::Layout::new(model, spec);
         EngineBodies {
             n,
-            shapes: Body::all(n)
-                .into_iter()
-                .map(|b| body_shape(model, spec, b))
+            shapes: layout
+                .bodies
+                .iter()
+                .map(|&b| body_shape(model, spec, b))
                 .collect(),
+            rail_poses: layout.rails.iter().map(|&(a, b)| rail_pose(a, b)).collect(),
+            bodies: layout.bodies,
             spans: (!super::shapes::all_rrr(model)).then(|| {
                 model
                     .legs
@@ -143,9 +165,77 @@ impl EngineBodies {
             out.extend((0..self.n).map(|i| frame(i, 0)));
             out.extend((0..self.n).map(|i| frame(i, 1)));
             out.push(Pose::new(Vector::new(pos.x, pos.y), pos.z));
+            out.extend_from_slice(&self.rail_poses);
             return;
         }
         out.extend((0..=2 * self.n).map(|k| body_pose(data, pos, Body::from_index(k, self.n))));
+        out.extend_from_slice(&self.rail_poses);
+    }
+
+    /// The body at index `k` (for messages).
+    fn body(&self, k: usize) -> Body {
+        self.bodies.get(k).copied().unwrap_or(Body::Platform)
+    }
+
+    /// parry's signed distance between bodies `i` and `j` at `poses` (m): its contact query,
+    /// negative by the penetration depth when they overlap, the distance when apart (within
+    /// `window`, m; `None` beyond it).
+    ///
+    /// Errors: a shape pair parry does not support (none of the shapes used here).
+    pub fn signed_distance(
+        &self,
+        poses: &[Pose],
+        i: usize,
+        j: usize,
+        window: f64,
+    ) -> Result<Option<f64>, Error> {
+        query::contact(
+            &poses[i],
+            self.shapes[i].as_ref(),
+            &poses[j],
+            self.shapes[j].as_ref(),
+            window,
+        )
+        .map(|c| c.map(|c| c.dist))
+        .map_err(|_| {
+            Error::Invalid(format!(
+                "parry: no contact query between {} and {}",
+                self.body(i),
+                self.body(j)
+            ))
+        })
+    }
+
+    /// parry's contact point between overlapping bodies `i` and `j` at `poses`: the middle of
+    /// its two witness points (world frame, m); `None` when they are apart.
+    ///
+    /// Errors: a shape pair parry does not support (none of the shapes used here).
+    pub fn contact_point(
+        &self,
+        poses: &[Pose],
+        i: usize,
+        j: usize,
+    ) -> Result<Option<nalgebra::Vector2<f64>>, Error> {
+        query::contact(
+            &poses[i],
+            self.shapes[i].as_ref(),
+            &poses[j],
+            self.shapes[j].as_ref(),
+            0.0,
+        )
+        .map(|c| {
+            c.map(|c| {
+                let m = 0.5 * (c.point1 + c.point2);
+                nalgebra::Vector2::new(m.x, m.y)
+            })
+        })
+        .map_err(|_| {
+            Error::Invalid(format!(
+                "parry: no contact query between {} and {}",
+                self.body(i),
+                self.body(j)
+            ))
+        })
     }
 
     /// parry's distance between bodies `i` and `j` at `poses` (m; 0 when touching or overlapping).
@@ -162,8 +252,8 @@ impl EngineBodies {
         .map_err(|_| {
             Error::Invalid(format!(
                 "parry: no distance query between {} and {}",
-                Body::from_index(i, self.n),
-                Body::from_index(j, self.n)
+                self.body(i),
+                self.body(j)
             ))
         })
     }
@@ -184,8 +274,8 @@ impl EngineBodies {
         .map_err(|_| {
             Error::Invalid(format!(
                 "parry: no intersection test between {} and {}",
-                Body::from_index(i, self.n),
-                Body::from_index(j, self.n)
+                self.body(i),
+                self.body(j)
             ))
         })
     }
@@ -231,7 +321,7 @@ pub fn sensors(model: &Mechanism, spec: &CollisionSpec) -> Result<Vec<SensorSpec
                     let (x0, x1) = body_span(&model.legs[i], k);
                     0.5 * (x0 + x1)
                 }
-                Body::Platform => 0.0,
+                Body::Platform | Body::Rail(_) => 0.0,
             };
             Ok(SensorSpec {
                 body,

@@ -218,6 +218,21 @@ impl Rounded {
         core_distance(self.core.points(), other.core.points()) - self.radius - other.radius
     }
 
+    /// True signed distance to `other` (m): the distance when apart (as [`Rounded::distance`]),
+    /// minus the penetration depth ([`Rounded::penetration`]) when they overlap — the shortest
+    /// translation of one shape after which the two only touch. Unlike [`Rounded::distance`] it
+    /// keeps falling once the cores overlap. `distance = signed_distance.max(−r₁ − r₂)`.
+    pub fn signed_distance(&self, other: &Rounded) -> f64 {
+        let (p, q) = (self.core.points(), other.core.points());
+        let d = core_distance(p, q);
+        let r = self.radius + other.radius;
+        if d > 0.0 {
+            d - r
+        } else {
+            -(core_penetration(p, q).max(0.0) + r)
+        }
+    }
+
     /// Whether the two shapes touch or overlap (distance ≤ 0).
     pub fn collides(&self, other: &Rounded) -> bool {
         self.distance(other) <= 0.0

@@ -2,10 +2,11 @@
 //! shapes at a pose (from the joints that [`pkm_model::kinematics::position`] fills: `A_i`, `M_i`,
 //! `B_i`).
 //!
-//! Bodies are numbered: proximal links `0..n`, distal links `n..2n`, the platform `2n`. A pair
-//! that shares a joint (proximal–distal of one leg at `M_i`, distal–platform at `B_i`) is never
-//! counted: the two always overlap at the pin and are built to. The linear guide of a (P)RRR leg
-//! is not a body.
+//! Bodies are numbered: proximal links `0..n`, distal links `n..2n`, the platform `2n`, then the
+//! rails ([`Body::Rail`], one per leg with a prismatic joint on the ground, in leg order; see
+//! [`Layout`]). A pair that shares a joint (proximal–distal of one leg at `M_i`,
+//! distal–platform at `B_i`) is never counted: the two always overlap at the pin and are built
+//! to. The rails' own exclusions are in [`Layout::counted`].
 
 use super::geometry::Rounded;
 use crate::kinds::body_segment;
@@ -27,19 +28,26 @@ pub enum Body {
     Distal(usize),
     /// The moving platform.
     Platform,
+    /// The ground rail of leg `i`: a PRR's carriage rail, or the linear guide of a leg whose
+    /// base joint rides on one ((P)RRR). Fixed to the ground, on layer 0 (the base's level) in
+    /// the scenario's assignment; see [`rail_segment`] for its extent.
+    Rail(usize),
 }
 
 impl Body {
     /// The body's index for a mechanism of `n` legs (proximal `i`, distal `n + i`, platform `2n`).
+    /// A rail's is `2n + 1 + i`, an ordering key only: its position among the bodies of a
+    /// mechanism whose legs do not all carry a rail is [`Layout::index`].
     pub fn index(self, n: usize) -> usize {
         match self {
             Body::Proximal(i) => i,
             Body::Distal(i) => n + i,
             Body::Platform => 2 * n,
+            Body::Rail(i) => 2 * n + 1 + i,
         }
     }
 
-    /// The body of index `k` for `n` legs.
+    /// The moving body of index `k` for `n` legs (`k ≤ 2n`; rails are placed by [`Layout`]).
     pub fn from_index(k: usize, n: usize) -> Body {
         if k < n {
             Body::Proximal(k)
@@ -50,7 +58,7 @@ impl Body {
         }
     }
 
-    /// Every body of an `n`-leg mechanism, in index order.
+    /// Every moving body of an `n`-leg mechanism, in index order (no rails: see [`Layout`]).
     pub fn all(n: usize) -> Vec<Body> {
         (0..=2 * n).map(|k| Body::from_index(k, n)).collect()
     }
@@ -61,6 +69,8 @@ impl Body {
             Body::Proximal(i) => vec![3 * i, 3 * i + 1],
             Body::Distal(i) => vec![3 * i + 1, 3 * i + 2],
             Body::Platform => (0..n).map(|i| 3 * i + 2).collect(),
+            // The rail carries the base joint `A_i` (a PRR's carriage and a guided leg's base).
+            Body::Rail(i) => vec![3 * i],
         }
     }
 
@@ -70,6 +80,7 @@ impl Body {
             Body::Proximal(i) => spec.proximal_layer(i),
             Body::Distal(i) => spec.distal_layer(i),
             Body::Platform => spec.platform_layer,
+            Body::Rail(_) => 0,
         }
     }
 
@@ -80,6 +91,7 @@ impl Body {
             Body::Proximal(i) => format!("proximal{}", i + 1),
             Body::Distal(i) => format!("distal{}", i + 1),
             Body::Platform => "platform".into(),
+            Body::Rail(i) => format!("rail{}", i + 1),
         }
     }
 }
@@ -258,13 +270,7 @@ pub fn fill_body_shapes(
     out: &mut Vec<Rounded>,
 ) {
     out.clear();
-    let link = |a, b, width: f64| match spec.link_shape {
-        LinkShape::Capsule => Rounded::capsule(a, b, 0.5 * width),
-        LinkShape::RoundedRectangle {
-            corner_radius,
-            end_margin,
-        } => Rounded::rounded_rectangle(a, b, width, end_margin, corner_radius),
-    };
+    let link = |a, b, width: f64| link_shape(spec, a, b, width);
     if !all_rrr(model) {
         let seg = |i: usize, k: usize| body_segment(&model.legs[i], &data.chain[i].pose, k);
         for i in 0..model.n_legs() {
@@ -288,4 +294,158 @@ pub fn fill_body_shapes(
     let joints: Vec<_> = data.legs.iter().map(|st| st.joint_b).collect();
     out.push(Rounded::polygon(&joints, spec.platform_margin));
     debug_assert_eq!(out.len(), 2 * model.n_legs() + 1);
+}
+
+/// The ground segment of leg `leg`'s rail (m), `None` for a leg without one:
+///
+/// - a PRR's carriage rail, through the rail origin `A⁰` (its guide offset applied) along the
+///   slider's direction over the carriage's whole travel: the stroke, extended by half the
+///   carriage's length at each end;
+/// - the linear guide of any other leg with a guide ((P)RRR), through `A_i⁰` along the guide's
+///   direction over [`CollisionSpec::guide_travel`] (widened to hold the offset as written).
+///
+/// Its width is [`CollisionSpec::proximal_width`] (a rail as wide as the carriage or link base
+/// it carries), its shape the links' ([`CollisionSpec::link_shape`]).
+pub fn rail_segment(
+    leg: &pkm_model::mechanism::Leg,
+    spec: &CollisionSpec,
+) -> Option<(nalgebra::Vector2<f64>, nalgebra::Vector2<f64>)> {
+    let offset = leg.guide.as_ref().map_or(0.0, |g| g.offset);
+    match (leg.kind, &leg.slider, &leg.guide) {
+        (LegKind::Prr, Some(sl), _) => {
+            let origin = crate::kinds::base_at(leg, offset);
+            let half = 0.5 * leg.proximal.length;
+            let d = sl.direction;
+            Some((
+                origin + d * (sl.stroke.0 - half),
+                origin + d * (sl.stroke.1 + half),
+            ))
+        }
+        (_, _, Some(g)) => {
+            let [lo, hi] = spec.guide_travel;
+            let u = g.direction;
+            Some((leg.base + u * lo.min(offset), leg.base + u * hi.max(offset)))
+        }
+        _ => None,
+    }
+}
+
+/// The bodies of one mechanism in index order: the moving ones ([`Body::all`]), then a
+/// [`Body::Rail`] for every leg with a [`rail_segment`], in leg order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    /// Number of legs.
+    pub n: usize,
+    /// Every body, in index order.
+    pub bodies: Vec<Body>,
+    /// Whether each leg is a PRR (its link rides on the carriage: see [`Layout::counted`]).
+    prr: Vec<bool>,
+    /// Each rail's ground segment, in the order of the rails in `bodies`.
+    pub rails: Vec<(nalgebra::Vector2<f64>, nalgebra::Vector2<f64>)>,
+}
+
+impl Layout {
+    /// The layout of `model` under `spec` (rails from [`rail_segment`]).
+    pub fn new(model: &Mechanism, spec: &CollisionSpec) -> Layout {
+        let n = model.n_legs();
+        let mut bodies = Body::all(n);
+        let mut rails = Vec::new();
+        for (i, leg) in model.legs.iter().enumerate() {
+            if let Some(seg) = rail_segment(leg, spec) {
+                bodies.push(Body::Rail(i));
+                rails.push(seg);
+            }
+        }
+        Layout {
+            n,
+            bodies,
+            prr: model.legs.iter().map(|l| l.kind == LegKind::Prr).collect(),
+            rails,
+        }
+    }
+
+    /// Position of `body` in [`Layout::bodies`] (a body of another mechanism: past the end).
+    pub fn index(&self, body: Body) -> usize {
+        match body {
+            Body::Rail(_) => self
+                .bodies
+                .iter()
+                .position(|&b| b == body)
+                .unwrap_or(self.bodies.len()),
+            b => b.index(self.n),
+        }
+    }
+
+    /// Whether the pair `a`, `b` is counted. Never counted: a body with itself, two bodies
+    /// sharing a joint ([`shares_joint`]), and for the rails:
+    ///
+    /// - a rail and its own leg's first body (a PRR's carriage rides on it; a guided leg's
+    ///   proximal link has its base joint on it): they touch by construction;
+    /// - a PRR's rail and its own link (body 2), pinned to the carriage at `A_i` on the rail: it
+    ///   overlaps the rail at that pin always; folding onto the rail is the leg singularity,
+    ///   which the conditioning threshold catches;
+    /// - two rails: both are fixed to the ground, built once as one frame (where they cross they
+    ///   are mounted at different heights), so their overlap does not depend on the pose.
+    ///
+    /// A rail and any other leg's bodies, the platform, or a guided leg's distal link are
+    /// counted.
+    pub fn counted(&self, a: Body, b: Body) -> bool {
+        if a == b || shares_joint(a, b, self.n) {
+            return false;
+        }
+        match (a, b) {
+            (Body::Rail(_), Body::Rail(_)) => false,
+            (Body::Rail(i), Body::Distal(j)) | (Body::Distal(j), Body::Rail(i)) => {
+                !(i == j && self.prr.get(i).copied().unwrap_or(false))
+            }
+            _ => true,
+        }
+    }
+
+    /// Every counted pair ([`Layout::counted`]), in index order (the order of the bits of a
+    /// pair mask); without rails the same as [`pairs`].
+    ///
+    /// Errors: more than [`MAX_PAIRS`] pairs.
+    pub fn pairs(&self) -> Result<Vec<Pair>, Error> {
+        let mut out = Vec::new();
+        for (k, &a) in self.bodies.iter().enumerate() {
+            for &b in &self.bodies[k + 1..] {
+                if self.counted(a, b) {
+                    out.push(Pair { a, b });
+                }
+            }
+        }
+        if out.len() > MAX_PAIRS {
+            return Err(Error::Invalid(format!(
+                "collision: {} bodies give {} body pairs, more than the {MAX_PAIRS} supported",
+                self.bodies.len(),
+                out.len()
+            )));
+        }
+        Ok(out)
+    }
+
+    /// The rails' analytic shapes (the links' shape, [`CollisionSpec::proximal_width`] wide),
+    /// appended to `out` in rail order.
+    pub fn push_rail_shapes(&self, spec: &CollisionSpec, out: &mut Vec<Rounded>) {
+        for &(a, b) in &self.rails {
+            out.push(link_shape(spec, a, b, spec.proximal_width));
+        }
+    }
+}
+
+/// The analytic shape of a link (or rail) of width `width` (m) over the segment `a b`.
+fn link_shape(
+    spec: &CollisionSpec,
+    a: nalgebra::Vector2<f64>,
+    b: nalgebra::Vector2<f64>,
+    width: f64,
+) -> Rounded {
+    match spec.link_shape {
+        LinkShape::Capsule => Rounded::capsule(a, b, 0.5 * width),
+        LinkShape::RoundedRectangle {
+            corner_radius,
+            end_margin,
+        } => Rounded::rounded_rectangle(a, b, width, end_margin, corner_radius),
+    }
 }

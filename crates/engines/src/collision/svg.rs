@@ -104,6 +104,7 @@ pub fn draw(
             mm(b.y - a.y)
         );
     }
+    ground_rails_svg(&mut out, model, spec, highlight);
     rails_svg(&mut out, model, &data, pose);
     bodies_svg(&mut out, &bodies, spec, n, highlight);
     joints_svg(&mut out, &joints, pose);
@@ -246,22 +247,43 @@ fn leg_joints(model: &Mechanism, data: &Data) -> Vec<[Vector2<f64>; 3]> {
         .collect()
 }
 
-/// The rails of the prismatic joints, as thick grey lines over the stroke: a PRR's on the
-/// ground through `A⁰` (the carriage's full travel, ends included), an RRP's on the platform
-/// through `B` along `R(φ)v̄`. Nothing for RRR and RPR legs (an RPR's slide is its cylinder).
+/// Colour of the ground rails.
+pub const RAIL: &str = "#999999";
+
+/// The ground rails ([`shapes::Layout`]: a PRR's carriage rail, a guided leg's linear guide) as
+/// their collision shapes, in [`RAIL`] grey (or [`HIGHLIGHT`] when one of the pair).
+fn ground_rails_svg(
+    out: &mut String,
+    model: &Mechanism,
+    spec: &CollisionSpec,
+    highlight: Option<Pair>,
+) {
+    let layout = shapes::Layout::new(model, spec);
+    let mut rails = Vec::new();
+    layout.push_rail_shapes(spec, &mut rails);
+    let rail_bodies = layout.bodies.iter().filter(|b| matches!(b, Body::Rail(_)));
+    for (shape, &body) in rails.iter().zip(rail_bodies) {
+        let hl = highlight.is_some_and(|p| p.a == body || p.b == body);
+        let colour = if hl { HIGHLIGHT } else { RAIL };
+        shape_svg(out, shape, colour, if hl { 0.85 } else { 0.45 });
+    }
+}
+
+/// The rails of the platform's prismatic joints, as thick grey lines over the stroke: an RRP's
+/// on the platform through `B` along `R(φ)v̄` (the ground rails are bodies: see
+/// [`ground_rails_svg`]). Nothing for RRR and RPR legs (an RPR's slide is its cylinder).
 fn rails_svg(out: &mut String, model: &Mechanism, data: &Data, pose: &Vector3<f64>) {
     for (leg, c) in model.legs.iter().zip(&data.chain) {
         let Some(sl) = &leg.slider else { continue };
         let (lo, hi) = sl.stroke;
         let (origin, dir, half) = match leg.kind {
-            LegKind::Prr => (c.pose.base, sl.direction, 0.5 * leg.proximal.length),
             LegKind::Rrp => {
                 let (s, co) = pose.z.sin_cos();
                 let d = sl.direction;
                 let v = Vector2::new(co * d.x - s * d.y, s * d.x + co * d.y);
                 (c.pose.joint_b, v, 0.5 * leg.distal.length)
             }
-            LegKind::Rrr | LegKind::Rpr => continue,
+            LegKind::Rrr | LegKind::Rpr | LegKind::Prr => continue,
         };
         let (a, b) = (origin + dir * (lo - half), origin + dir * (hi + half));
         let _ = writeln!(

@@ -9,7 +9,7 @@
 use super::engine::EngineBodies;
 use super::geometry::Rounded;
 use super::layers;
-use super::shapes::{self, Body, Pair};
+use super::shapes::{self, Pair};
 use nalgebra::{Vector2, Vector3};
 use parry2d_f64::math::Pose;
 use pkm_model::data::Data;
@@ -85,6 +85,14 @@ pub struct Agreement {
     pub max_separated_error: f64,
     /// Where that largest difference occurred.
     pub worst_separated: Option<Disagreement>,
+    /// Samples both call overlapping, where the analytic signed distance
+    /// ([`Rounded::signed_distance`], minus the penetration depth) was compared with parry's
+    /// contact query (its negative depth).
+    pub penetration_samples: usize,
+    /// Largest |analytic − parry| signed distance over those samples (m).
+    pub max_penetration_error: f64,
+    /// Where that largest difference occurred (`analytic`, `parry`: the two signed distances).
+    pub worst_penetration: Option<Disagreement>,
 }
 
 impl Agreement {
@@ -102,6 +110,12 @@ impl Agreement {
         if o.worst_separated.is_some() && !(o.max_separated_error <= self.max_separated_error) {
             self.max_separated_error = o.max_separated_error;
             self.worst_separated = o.worst_separated;
+        }
+        self.penetration_samples += o.penetration_samples;
+        if o.worst_penetration.is_some() && !(o.max_penetration_error <= self.max_penetration_error)
+        {
+            self.max_penetration_error = o.max_penetration_error;
+            self.worst_penetration = o.worst_penetration;
         }
     }
 }
@@ -123,8 +137,16 @@ pub struct PhiRow {
     pub min_leg: Option<f64>,
     /// Smallest parallel measure over the reachable positions.
     pub min_parallel: Option<f64>,
-    /// Smallest analytic distance between two bodies on one layer, with the pair and position.
+    /// Smallest analytic signed distance ([`Rounded::signed_distance`]: below zero, minus the
+    /// penetration depth) between two bodies on one layer, with the pair and position.
     pub min_clearance: Option<(f64, Pair, Vector2<f64>)>,
+    /// Smallest analytic signed distance of each pair (in [`CollisionReport::pairs`] order) over
+    /// the reachable positions, on any layers (m; `None`: no position reachable).
+    pub pair_min: Vec<Option<f64>>,
+    /// Smallest same-layer signed distance under each of [`CollisionReport::curves`]'
+    /// assignments (m, in their order): the minimum of `pair_min` over the pairs the
+    /// assignment puts on one layer.
+    pub clearance: Vec<Option<f64>>,
     /// Pairs (bits in [`CollisionReport::pairs`] order) touching or overlapping in the plane at
     /// some reachable position, on any layers.
     pub overlap_mask: u128,
@@ -172,6 +194,8 @@ pub struct LayerAssignment {
     pub distal: Vec<u32>,
     /// Layer of the platform.
     pub platform: u32,
+    /// Layer of each rail, in rail order ([`shapes::Layout`]; empty without rails).
+    pub rails: Vec<u32>,
 }
 
 impl LayerAssignment {
@@ -181,15 +205,30 @@ impl LayerAssignment {
             proximal: layers[..n].to_vec(),
             distal: layers[n..2 * n].to_vec(),
             platform: layers[2 * n],
+            rails: layers[2 * n + 1..].to_vec(),
         }
     }
 
-    /// `proximal [..] distal [..] platform l`.
+    /// `proximal [..] distal [..] platform l` (and `, rails [..]` when there are rails).
     pub fn describe(&self) -> String {
+        let rails = if self.rails.is_empty() {
+            String::new()
+        } else {
+            format!(", rails {:?}", self.rails)
+        };
         format!(
-            "proximal {:?}, distal {:?}, platform {}",
+            "proximal {:?}, distal {:?}, platform {}{rails}",
             self.proximal, self.distal, self.platform
         )
+    }
+
+    /// The layer of every body, in index order (moving bodies, then rails).
+    pub fn per_body(&self) -> Vec<u32> {
+        let mut v = self.proximal.clone();
+        v.extend(&self.distal);
+        v.push(self.platform);
+        v.extend(&self.rails);
+        v
     }
 }
 
@@ -218,6 +257,18 @@ pub struct LayerResult {
     pub fewest: LayerAssignment,
     /// Best band around the anchor with `k = 1 … max_layers` layers.
     pub best: Vec<BestRange>,
+}
+
+/// A layer assignment whose same-layer clearance is reported at every orientation
+/// ([`PhiRow::clearance`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClearanceCurve {
+    /// What it is, for a reader: `1 layer`, `best ≤2 layers`, `best ≤3 layers`.
+    pub name: String,
+    /// The assignment (`None` for all bodies on one layer).
+    pub assignment: Option<LayerAssignment>,
+    /// The pairs (bits over [`CollisionReport::pairs`]) it puts on one layer.
+    pub same_layer: u128,
 }
 
 /// The full result of a scenario's collision sweep: a plain structure for the report.
@@ -256,6 +307,10 @@ pub struct CollisionReport {
     pub limiting: Vec<PairLimit>,
     /// Layer assignment results.
     pub layers: LayerResult,
+    /// The assignments whose clearance every row carries ([`PhiRow::clearance`]): every body on
+    /// one layer, then the best assignment of [`LayerResult::best`] with at most 2, 3, …
+    /// layers.
+    pub curves: Vec<ClearanceCurve>,
     /// Analytic-vs-parry agreement over every sample.
     pub agreement: Agreement,
 }
@@ -321,6 +376,7 @@ pub fn positions(scenario: &Scenario) -> Result<(Vec<Vector2<f64>>, usize), Erro
 struct Ctx<'a> {
     model: &'a Mechanism,
     spec: &'a CollisionSpec,
+    layout: shapes::Layout,
     engine: EngineBodies,
     pairs: Vec<Pair>,
     pair_index: Vec<(usize, usize)>,
@@ -328,16 +384,26 @@ struct Ctx<'a> {
 }
 
 impl<'a> Ctx<'a> {
-    /// The shared context of `model` under `spec`; an error for more than 7 legs.
+    /// The shared context of `model` under `spec`; an error for more than
+    /// [`shapes::MAX_PAIRS`] pairs.
     fn new(model: &'a Mechanism, spec: &'a CollisionSpec) -> Result<Self, Error> {
-        let n = model.n_legs();
-        let pairs = shapes::pairs(n)?;
-        let pair_index = pairs.iter().map(|p| (p.a.index(n), p.b.index(n))).collect();
-        let same_layer =
-            shapes::same_layer_mask(&pairs, n, &|k| Body::from_index(k, n).layer(spec));
+        let layout = shapes::Layout::new(model, spec);
+        let pairs = layout.pairs()?;
+        let pair_index = pairs
+            .iter()
+            .map(|p| (layout.index(p.a), layout.index(p.b)))
+            .collect();
+        let same_layer = pairs.iter().enumerate().fold(0u128, |m, (k, p)| {
+            if p.a.layer(spec) == p.b.layer(spec) {
+                m | (1u128 << k)
+            } else {
+                m
+            }
+        });
         Ok(Ctx {
             model,
             spec,
+            layout,
             engine: EngineBodies::new(model, spec),
             pairs,
             pair_index,
@@ -370,6 +436,8 @@ fn run_phi(ctx: &Ctx, positions: &[Vector2<f64>], phi: f64) -> Result<PhiRow, Er
         min_leg: None,
         min_parallel: None,
         min_clearance: None,
+        pair_min: vec![None; ctx.pairs.len()],
+        clearance: Vec::new(),
         overlap_mask: 0,
         first_overlap: Vec::new(),
         agreement: Agreement::default(),
@@ -415,11 +483,15 @@ fn sample_position(
     row.min_leg = Some(row.min_leg.map_or(c.leg, |m| m.min(c.leg)));
     row.min_parallel = Some(row.min_parallel.map_or(c.parallel, |m| m.min(c.parallel)));
     shapes::fill_body_shapes(ctx.model, spec, &s.data, &mut s.shapes);
+    ctx.layout.push_rail_shapes(spec, &mut s.shapes);
     ctx.engine.fill_poses(&s.data, &pos, &mut s.poses);
     let mut collides = false;
     for (k, (&(a, b), pair)) in ctx.pair_index.iter().zip(&ctx.pairs).enumerate() {
-        let da = s.shapes[a].distance(&s.shapes[b]);
-        if !da.is_finite() {
+        let signed = s.shapes[a].signed_distance(&s.shapes[b]);
+        // The verdict's distance (as [`Rounded::distance`]): the same sign, floored at minus
+        // both radii.
+        let da = signed.max(-(s.shapes[a].radius + s.shapes[b].radius));
+        if !signed.is_finite() {
             return Err(Error::Invalid(format!(
                 "collision: non-finite distance between {} and {} at (x = {}, y = {}, φ = {}°)",
                 pair.a,
@@ -434,7 +506,12 @@ fn sample_position(
             pair: *pair,
             pos,
             analytic: da,
+            signed,
         };
+        let m = &mut row.pair_min[k];
+        if m.is_none_or(|v| signed < v) {
+            *m = Some(signed);
+        }
         compare_with_parry(ctx, &s.poses, (a, b), &sample, &mut row.agreement)?;
         collides |= record_overlap(ctx, row, &sample);
     }
@@ -444,13 +521,15 @@ fn sample_position(
     Ok(())
 }
 
-/// One (pose, pair) sample: the pair's index `k` (its mask bit), the pose `(x, y, φ)` and the
-/// analytic signed distance (m).
+/// One (pose, pair) sample: the pair's index `k` (its mask bit), the pose `(x, y, φ)`, the
+/// analytic distance (m, floored at minus both radii: the verdict's) and the true signed
+/// distance (m, minus the penetration depth when overlapping).
 struct PairSample {
     k: usize,
     pair: Pair,
     pos: Vector3<f64>,
     analytic: f64,
+    signed: f64,
 }
 
 /// parry's verdict on the sample (its intersection test, and its distance near contact) against
@@ -487,6 +566,22 @@ fn compare_with_parry(
     } else {
         None
     };
+    if va && vp {
+        // Both overlap: the penetration depths, from parry's contact query.
+        if let Some(d) = ctx.engine.signed_distance(poses, a, b, 0.0)? {
+            ag.penetration_samples += 1;
+            let e = (s.signed - d).abs();
+            if !(e <= ag.max_penetration_error) {
+                ag.max_penetration_error = e;
+                ag.worst_penetration = Some(Disagreement {
+                    pose: s.pos,
+                    pair: s.pair,
+                    analytic: s.signed,
+                    parry: Some(d),
+                });
+            }
+        }
+    }
     if va == vp {
         ag.agree += 1;
     } else if da.abs() <= spec.agreement_band {
@@ -520,8 +615,8 @@ fn record_overlap(ctx: &Ctx, row: &mut PhiRow, s: &PairSample) -> bool {
     if ctx.same_layer & bit == 0 {
         return false;
     }
-    if row.min_clearance.is_none_or(|(m, _, _)| s.analytic < m) {
-        row.min_clearance = Some((s.analytic, s.pair, p));
+    if row.min_clearance.is_none_or(|(m, _, _)| s.signed < m) {
+        row.min_clearance = Some((s.signed, s.pair, p));
     }
     overlaps
 }
@@ -582,6 +677,14 @@ pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
     let limits = side_limits(&ctx, &rows, &phis, anchor_run, i_lo);
     let limiting = limiting_pairs(&ctx, &rows, &phis, i_lo);
     let layer_result = layer_result(&ctx, &rows, &kin_ok, &phis, (i_lo, i_hi));
+    let curves = clearance_curves(&ctx, &layer_result);
+    let mut rows = rows;
+    for r in &mut rows {
+        r.clearance = curves
+            .iter()
+            .map(|c| min_over(&r.pair_min, c.same_layer))
+            .collect();
+    }
 
     let mut agreement = Agreement::default();
     for r in &rows {
@@ -605,8 +708,51 @@ pub fn run(scenario: &Scenario) -> Result<CollisionReport, Error> {
         limits,
         limiting,
         layers: layer_result,
+        curves,
         agreement,
     })
+}
+
+/// The assignments whose clearance is reported per orientation: every body on one layer, then
+/// the best assignment with at most `k` layers for `k = 2 … max_layers` (those the search
+/// enumerated).
+fn clearance_curves(ctx: &Ctx, layers: &LayerResult) -> Vec<ClearanceCurve> {
+    let all = if ctx.pairs.len() >= 128 {
+        u128::MAX
+    } else {
+        (1u128 << ctx.pairs.len()) - 1
+    };
+    let mut out = vec![ClearanceCurve {
+        name: "1 layer".into(),
+        assignment: None,
+        same_layer: all,
+    }];
+    for b in layers.best.iter().filter(|b| b.k >= 2) {
+        let Some(a) = &b.assignment else { continue };
+        let per_body = a.per_body();
+        let same = ctx
+            .pair_index
+            .iter()
+            .enumerate()
+            .filter(|(_, &(i, j))| per_body.get(i) == per_body.get(j))
+            .fold(0u128, |m, (k, _)| m | (1u128 << k));
+        out.push(ClearanceCurve {
+            name: format!("best ≤{} layers", b.k),
+            assignment: Some(a.clone()),
+            same_layer: same,
+        });
+    }
+    out
+}
+
+/// The smallest of `values` over the bits of `mask` (`None` when none is known).
+fn min_over(values: &[Option<f64>], mask: u128) -> Option<f64> {
+    values
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| mask & (1u128 << k) != 0)
+        .filter_map(|(_, v)| *v)
+        .reduce(f64::min)
 }
 
 /// The orientations `phis[a] … phis[b]` as an interval.
@@ -712,7 +858,7 @@ fn layer_result(
     (i_lo, i_hi): (usize, usize),
 ) -> LayerResult {
     let n = ctx.model.n_legs();
-    let n_bodies = 2 * n + 1;
+    let n_bodies = ctx.layout.bodies.len();
     let conflicts_mask = rows[i_lo..=i_hi]
         .iter()
         .fold(0u128, |m, r| m | r.overlap_mask);

@@ -49,6 +49,8 @@ impl Sensors {
                 Body::Proximal(i) => rig.legs[i].proximal,
                 Body::Distal(i) => rig.legs[i].distal,
                 Body::Platform => rig.platform,
+                // The ground rails carry no sensor ([`engine::sensors`] lists moving bodies).
+                Body::Rail(_) => continue,
             };
             let groups = InteractionGroups::new(
                 Group::from_bits_truncate(sp.memberships),
