@@ -494,7 +494,15 @@ fn outputs_are_deterministic() {
     assert_eq!(csv, collision::table::csv(&b).unwrap());
     let text = String::from_utf8(csv).unwrap();
     assert_eq!(text.lines().count(), 1 + a.rows.len());
-    assert!(text.contains("distal1/distal2"));
+    let pairs = String::from_utf8(collision::table::pairs_csv(&a).unwrap()).unwrap();
+    assert_eq!(
+        pairs,
+        String::from_utf8(collision::table::pairs_csv(&b).unwrap()).unwrap()
+    );
+    assert!(pairs.contains("distal1/distal2"));
+    // One row per (φ, pair) overlapping in the plane.
+    let overlaps: u32 = a.rows.iter().map(|r| r.overlap_mask.count_ones()).sum();
+    assert_eq!(pairs.lines().count(), 1 + overlaps as usize);
     let svgs = collision::svg::limiting_drawings(&a).unwrap();
     assert!(!svgs.is_empty());
     let (stem, svg) = svgs
@@ -529,6 +537,7 @@ fn sensor_specs_place_the_engine_shapes_on_simulation_bodies() {
                 Pose::new(Vector::new(st.elbow.x, st.elbow.y), st.beta())
             }
             Body::Platform => Pose::new(Vector::new(pose.x, pose.y), pose.z),
+            Body::Rail(_) => unreachable!("the RRR sensors list no rail"),
         };
         let world = frame * sp.local_pose;
         let want = body_pose(&data, &pose, sp.body);

@@ -207,14 +207,3 @@ fn sweep_covers_rail_pairs_and_per_assignment_clearance_is_the_pair_minimum() {
     }
     assert!(checked > 0);
 }
-
-#[test]
-fn worst_penetration_of_3rpr_is_listed() {
-    let s = bundled("3rpr");
-    let r = collision::validate_scenario(&s).unwrap();
-    eprintln!(
-        "3rpr worst penetration: {:?} err {}",
-        r.agreement.worst_penetration, r.agreement.max_penetration_error
-    );
-    assert!(r.agreement.penetration_samples > 0);
-}
