@@ -764,8 +764,6 @@ struct Paper {
     fitted_ok: Vec<CellResult>,
     /// The fitted machines' failed cells: `(cell label, error)`.
     fitted_failed: Vec<(String, String)>,
-    /// The accounting the fitted machines are compared under.
-    fitted_accounting: Accounting,
     /// The fitted machines' cells against Table 2 (`None` without fitted machines).
     fitted_comparison: Option<PaperComparison>,
 }
@@ -807,7 +805,6 @@ fn compare_with_paper(suite: &Suite, raw: &Raw) -> Paper {
         comparison,
         fitted_ok,
         fitted_failed,
-        fitted_accounting,
         fitted_comparison,
     }
 }
@@ -966,20 +963,21 @@ fn assemble(
         ));
         report.sections.push(s);
     }
-    report.sections.push(sections::paper_section(
+    let fitted = paper
+        .fitted_comparison
+        .as_ref()
+        .map(|fc| pkm_report::paper::Fitted {
+            scenarios: &suite.fitted,
+            results: &paper.fitted_ok,
+            failed: &paper.fitted_failed,
+            comparison: fc,
+        });
+    report.sections.push(pkm_report::paper::paper_section(
         &paper.comparison,
         &suite.paper_source,
         &paper.all_ok,
+        fitted,
     )?);
-    if let Some(fc) = &paper.fitted_comparison {
-        report.sections.push(engines::fitted_section(
-            &suite.fitted,
-            &paper.fitted_ok,
-            &paper.fitted_failed,
-            fc,
-            paper.fitted_accounting,
-        ));
-    }
     let rows: Vec<OptimumRow> = suite
         .scenarios
         .iter()

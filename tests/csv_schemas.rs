@@ -1,7 +1,11 @@
-//! The schemas of the report's tidy CSVs, on a real run of the small scenarios: one
-//! observation per row, units in every header, numbers that parse.
+//! The schemas of the project's tidy CSVs, on a real run of the small scenarios: one
+//! observation per row, units in every header, numbers that parse and are written in the one
+//! number format (`tables::fmt`), and one CSV writer (`tables::csv_table`) in the sources.
+
+mod common;
 
 use pkm_harness::report::Silent;
+use pkm_harness::tables;
 use pkm_harness::{validate, ValidateOptions};
 use std::path::{Path, PathBuf};
 
@@ -79,6 +83,7 @@ fn energy_maps_and_profiles_are_long_with_units() {
         maps += 1;
     }
     assert!(maps >= 2, "{maps} maps");
+    assert_every_csv_is_tidy(&out);
     assert_figures_print_at_7_pt(&out);
     // The animation: an SVG that plays without a script.
     let svg = std::fs::read_to_string(out.join("small/animation.svg")).unwrap();
@@ -126,4 +131,203 @@ fn assert_figures_print_at_7_pt(out: &Path) {
         }
     }
     assert!(checked >= 10, "only {checked} figures checked");
+}
+
+/// SI unit suffixes a header may end with (`_m_per_s` ends with `_s`, `_rad_per_s2` with `_s2`).
+const UNITS: [&str; 12] = [
+    "_m", "_rad", "_deg", "_s", "_s2", "_nm", "_n", "_j", "_w", "_kg", "_kg_m2", "_si",
+];
+
+/// Dimensionless quantities (no unit), by a word of their header (`_`-separated).
+const DIMENSIONLESS: [&str; 9] = [
+    "ratio",
+    "normalised",
+    "measure",
+    "rel_error",
+    "objective",
+    "code",
+    "spearman",
+    "log",
+    "time_scale",
+];
+
+/// Report CSVs whose writer lives outside the report's renderers and is migrated to the one
+/// format separately (the link-collision sweep table of `pkm_engines::collision::table`).
+const WRITTEN_ELSEWHERE: [&str; 1] = ["collision_sweep.csv"];
+
+/// Whether a numeric column's header names its unit or a dimensionless quantity.
+fn has_unit(h: &str) -> bool {
+    let word = |w: &str| {
+        h == w
+            || h.starts_with(&format!("{w}_"))
+            || h.ends_with(&format!("_{w}"))
+            || h.contains(&format!("_{w}_"))
+    };
+    h == "seconds" || UNITS.iter().any(|u| h.ends_with(u)) || DIMENSIONLESS.iter().any(|w| word(w))
+}
+
+/// The schema of one CSV: every header distinct; every numeric cell either a count (an integer
+/// in a column without a unit) or a number in `tables::fmt`'s canonical form
+/// (`fmt(parse(cell)) == cell`) in a column whose header names its unit. Returns the numeric
+/// cells checked.
+fn check_schema(name: &str, head: &[String], rows: &[Vec<String>]) -> usize {
+    // A long table names each row's quantity and unit in its own columns: its `value` cell
+    // is named `<quantity>_<unit>` (`<quantity>` without a unit).
+    let col = |n: &str| head.iter().position(|h| h == n);
+    let unit = col("unit");
+    let quantity = col("quantity").or(col("parameter"));
+    for (k, h) in head.iter().enumerate() {
+        assert!(!h.is_empty(), "{name}: column {} has no header", k + 1);
+        assert!(!head[..k].contains(h), "{name}: column `{h}` appears twice");
+    }
+    let mut checked = 0;
+    for (line, r) in rows.iter().enumerate() {
+        assert_eq!(
+            r.len(),
+            head.len(),
+            "{name}: row {} has {} cells",
+            line + 2,
+            r.len()
+        );
+        for (h, cell) in head.iter().zip(r) {
+            let Ok(v) = cell.parse::<f64>() else { continue };
+            let h = match (h.as_str(), quantity, unit) {
+                ("value", Some(q), Some(u)) if r[u].is_empty() => r[q].clone(),
+                ("value", Some(q), Some(u)) => format!("{}_{}", r[q], r[u]),
+                _ => h.clone(),
+            };
+            let h = h.as_str();
+            let at = format!("{name}: row {}, column `{h}`: `{cell}`", line + 2);
+            assert!(v.is_finite(), "{at} is not finite");
+            let count = cell.parse::<i64>().is_ok() && !has_unit(h);
+            assert!(
+                count || tables::fmt(v) == *cell,
+                "{at} is not in the one number format (`{}`)",
+                tables::fmt(v)
+            );
+            assert!(count || has_unit(h), "{at}: the header names no unit");
+            checked += 1;
+        }
+    }
+    checked
+}
+
+/// The calibration's committed tables (`reports/calibration/`, written by `cargo xtask
+/// calibrate`) pass [`check_schema`]; its booleans are `true`/`false` in their own column.
+#[test]
+fn calibration_tables_are_tidy() {
+    let dir = root().join("reports/calibration");
+    let mut cells = 0;
+    for name in ["cells.csv", "params.csv", "profiles.csv", "timing.csv"] {
+        let (head, rows) = read(&dir.join(name));
+        cells += check_schema(name, &head, &rows);
+        if let Some(k) = head.iter().position(|h| h == "fitted") {
+            assert!(
+                rows.iter().all(|r| r[k] == "true" || r[k] == "false"),
+                "{name}"
+            );
+        }
+    }
+    assert!(cells > 100, "only {cells} numeric cells checked");
+}
+
+/// Every CSV of the report folder `out` (recursively) passes [`check_schema`].
+fn assert_every_csv_is_tidy(out: &Path) {
+    let (mut files, mut cells) = (0, 0);
+    let mut dirs = vec![out.to_path_buf()];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            if p.is_dir() {
+                dirs.push(p);
+                continue;
+            }
+            if !name.ends_with(".csv") || WRITTEN_ELSEWHERE.contains(&name.as_str()) {
+                continue;
+            }
+            let (head, rows) = read(&p);
+            cells += check_schema(&p.display().to_string(), &head, &rows);
+            files += 1;
+        }
+    }
+    assert!(files >= 5, "only {files} CSV files checked");
+    assert!(cells > 100, "only {cells} numeric cells checked");
+}
+
+/// The `torques` command's table: units in the header, the one number format, and it reads
+/// back as a states table (the state columns under their suffixed names).
+#[test]
+fn torques_table_is_tidy_and_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let states = dir.path().join("s.csv");
+    std::fs::write(
+        &states,
+        "x,y,phi,xd,yd,phid,xdd,ydd,phidd\n0.01,0.02,0.2,0.1,0,0,1,0,0\n0,0,0.1,0,0.05,0.3,0,2,0\n",
+    )
+    .unwrap();
+    let st = tables::read_states(&states).unwrap();
+    let model = common::bundled("prrr_2rrr").mechanism;
+    let out = tables::torques_csv(&model, &st, "s.csv").unwrap();
+    let p = dir.path().join("t.csv");
+    std::fs::write(&p, &out).unwrap();
+    let (head, rows) = read(&p);
+    assert_eq!(rows.len(), 2);
+    assert!(check_schema("torques", &head, &rows) >= 2 * head.len());
+    let again = tables::read_states(&p).unwrap();
+    assert_eq!(again.len(), st.len());
+    for (a, b) in again.iter().zip(&st) {
+        assert_eq!((a.pos, a.vel, a.acc), (b.pos, b.vel, b.acc));
+    }
+}
+
+/// One CSV writer: no source file of the workspace builds a `csv::Writer` except
+/// `pkm_scenario::tables` (and the collision sweep table, migrated separately).
+#[test]
+fn one_csv_writer_in_the_sources() {
+    const ALLOWED: [&str; 2] = [
+        "crates/scenario/src/tables.rs",
+        "crates/engines/src/collision/table.rs",
+    ];
+    let needles = [
+        ["csv", "::Writer"].concat(),
+        ["csv", "::WriterBuilder"].concat(),
+    ];
+    let mut dirs = vec![root().join("src"), root().join("xtask/src")];
+    for e in std::fs::read_dir(root().join("crates")).unwrap() {
+        dirs.push(e.unwrap().path().join("src"));
+    }
+    let mut scanned = 0;
+    let mut offenders = Vec::new();
+    while let Some(d) = dirs.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+                continue;
+            }
+            if p.extension().is_none_or(|x| x != "rs") {
+                continue;
+            }
+            let rel = p
+                .strip_prefix(root())
+                .unwrap()
+                .to_string_lossy()
+                .replace('\\', "/");
+            let text = std::fs::read_to_string(&p).unwrap();
+            scanned += 1;
+            if !ALLOWED.contains(&rel.as_str()) && needles.iter().any(|n| text.contains(n.as_str()))
+            {
+                offenders.push(rel);
+            }
+        }
+    }
+    assert!(scanned > 50, "only {scanned} source files scanned");
+    assert!(
+        offenders.is_empty(),
+        "a CSV writer outside pkm_scenario::tables::csv_table: {offenders:?}"
+    );
 }

@@ -32,7 +32,7 @@ fn torques_table_has_the_documented_columns_and_matches_the_model() {
     let header = text.lines().next().unwrap();
     assert_eq!(
         header,
-        "x,y,phi,xd,yd,phid,xdd,ydd,phidd,theta_1,theta_2,theta_3,thetad_1,thetad_2,thetad_3,tau_1,tau_2,tau_3,f_guide_1"
+        "x_m,y_m,phi_rad,xd_m_per_s,yd_m_per_s,phid_rad_per_s,xdd_m_per_s2,ydd_m_per_s2,phidd_rad_per_s2,theta_1_rad,theta_2_rad,theta_3_rad,thetad_1_rad_per_s,thetad_2_rad_per_s,thetad_3_rad_per_s,tau_1_nm,tau_2_nm,tau_3_nm,f_guide_1_n"
     );
     // At rest without gravity every torque is zero; under acceleration it is not.
     let row2: Vec<f64> = text

@@ -13,10 +13,12 @@ pub struct Args {
     /// Scenario describing the mechanism: a file or a bundled scenario's name (`3rrr`).
     #[arg(long)]
     scenario: String,
-    /// Input CSV with the columns x,y,phi,xd,yd,phid,xdd,ydd,phidd (m, rad, and rates).
+    /// Input CSV with the columns x,y,phi,xd,yd,phid,xdd,ydd,phidd (m, rad, and rates), or the
+    /// same with their unit suffixes (x_m, phi_rad, ...: a `torques` output reads back).
     #[arg(long)]
     states: PathBuf,
-    /// Output CSV: the input columns, then theta_i, thetad_i, tau_i and f_guide_k (a regular
+    /// Output CSV: the input columns with units (x_m, ..., phidd_rad_per_s2), then theta_i_rad,
+    /// thetad_i_rad_per_s, tau_i_nm and f_guide_k_n (a regular
     /// file or a new path; checked and locked before any work).
     #[arg(long)]
     out: PathBuf,

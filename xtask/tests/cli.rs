@@ -172,7 +172,7 @@ fn simulate_writes_the_series_and_fails_on_a_wrong_mass() {
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stdout));
     let csv = std::fs::read_to_string(out.join("small_series.csv")).unwrap();
     let header = csv.lines().next().unwrap();
-    assert!(header.starts_with("run,t,sample,boundary,tau_analytic_1,tau_measured_1"));
+    assert!(header.starts_with("run,t_s,sample,boundary,tau_analytic_1_nm,tau_measured_1_nm"));
     // One row per sample of each run: the motion-driven and the open-loop run.
     assert!(csv.lines().any(|l| l.starts_with("motion,")));
     assert!(csv.lines().any(|l| l.starts_with("open-loop,")));

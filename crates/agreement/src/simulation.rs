@@ -17,7 +17,7 @@ use super::Check;
 use pkm_engines::simulation::{ErrorStats, Run, SimulationReport};
 use pkm_model::energy::Accounting;
 use pkm_model::error::Error;
-use pkm_scenario::tables::fmt;
+use pkm_scenario::tables::{csv_table, fmt};
 
 /// The worst (largest `rel_max`) of several error statistics, with the run it came from.
 fn worst<'a>(items: impl Iterator<Item = (&'a Run, ErrorStats)>) -> Option<(&'a Run, ErrorStats)> {
@@ -298,46 +298,70 @@ fn geometry_checks(r: &SimulationReport) -> Vec<Check> {
     out
 }
 
-/// The time series of every run of `report` as CSV text: one row per run and sample with the
-/// run label, time, sample, boundary flag, then per leg the analytic and measured torque, per
-/// guide the analytic and measured force, per leg θ and θ̇ (measured), the closure gap, pose
-/// error, analytic and measured kinetic energy and the analytic and measured power under the
-/// scenario-independent accountings (net, absolute, no_regeneration, shared_bus).
+/// The header of [`series_csv`], every column with its SI unit: per actuator its effort
+/// (`tau_*_nm` for a revolute, `f_*_n` for a slider) and its joint coordinate and rate
+/// (`theta_*_rad`, `thetad_*_rad_per_s`, or `s_*_m`, `sd_*_m_per_s` for a slider).
+pub fn series_header(report: &SimulationReport) -> Vec<String> {
+    let n = report.motion.actuation.len();
+    let slider = |i: usize| report.force_actuators.get(i).copied().unwrap_or(false);
+    let mut header: Vec<String> = ["run", "t_s", "sample", "boundary"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for i in 0..n {
+        let (e, u) = if slider(i) { ("f", "n") } else { ("tau", "nm") };
+        header.push(format!("{e}_analytic_{}_{u}", i + 1));
+        header.push(format!("{e}_measured_{}_{u}", i + 1));
+    }
+    for i in (0..n).filter(|&i| report.motion.summary.guide[i].is_some()) {
+        header.push(format!("f_guide_analytic_{}_n", i + 1));
+        header.push(format!("f_guide_measured_{}_n", i + 1));
+    }
+    for i in 0..n {
+        let (q, u) = if slider(i) {
+            ("s", "m")
+        } else {
+            ("theta", "rad")
+        };
+        header.push(format!("{q}_{}_{u}", i + 1));
+    }
+    for i in 0..n {
+        let (q, u) = if slider(i) {
+            ("sd", "m_per_s")
+        } else {
+            ("thetad", "rad_per_s")
+        };
+        header.push(format!("{q}_{}_{u}", i + 1));
+    }
+    header.extend(
+        [
+            "closure_gap_m",
+            "pose_error_m",
+            "ke_analytic_j",
+            "ke_measured_j",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
+    );
+    for a in Accounting::ALL {
+        header.push(format!("p_{}_analytic_w", a.name()));
+        header.push(format!("p_{}_measured_w", a.name()));
+    }
+    header
+}
+
+/// The time series of every run of `report` as CSV text ([`series_header`]): one row per run
+/// and sample with the run label, time, sample, boundary flag (`true`/`false`), then per leg
+/// the analytic and measured effort, per guide the analytic and measured force, per leg the
+/// measured joint coordinate and rate, the closure gap, pose error, analytic and measured
+/// kinetic energy and the analytic and measured power under the scenario-independent
+/// accountings (net, absolute, no_regeneration, shared_bus).
 pub fn series_csv(report: &SimulationReport) -> Result<Vec<u8>, Error> {
-    let csv_err = |e: csv::Error| Error::Invalid(format!("csv: {e}"));
     let n = report.motion.actuation.len();
     let guides: Vec<usize> = (0..n)
         .filter(|&i| report.motion.summary.guide[i].is_some())
         .collect();
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let mut header: Vec<String> = ["run", "t", "sample", "boundary"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    for i in 1..=n {
-        header.push(format!("tau_analytic_{i}"));
-        header.push(format!("tau_measured_{i}"));
-    }
-    for &i in &guides {
-        header.push(format!("f_guide_analytic_{}", i + 1));
-        header.push(format!("f_guide_measured_{}", i + 1));
-    }
-    for i in 1..=n {
-        header.push(format!("theta_{i}"));
-    }
-    for i in 1..=n {
-        header.push(format!("thetad_{i}"));
-    }
-    header.extend(
-        ["closure_gap", "pose_error", "ke_analytic", "ke_measured"]
-            .iter()
-            .map(|s| s.to_string()),
-    );
-    for a in Accounting::ALL {
-        header.push(format!("p_{}_analytic", a.name()));
-        header.push(format!("p_{}_measured", a.name()));
-    }
-    w.write_record(&header).map_err(csv_err)?;
+    let mut rows = Vec::new();
     let runs = std::iter::once(&report.motion)
         .chain(&report.splits)
         .chain(std::iter::once(&report.open_loop));
@@ -348,7 +372,7 @@ pub fn series_csv(report: &SimulationReport) -> Result<Vec<u8>, Error> {
                 label.clone(),
                 fmt(s.time),
                 s.index.to_string(),
-                (s.boundary as u8).to_string(),
+                s.boundary.to_string(),
             ];
             for i in 0..n {
                 rec.push(fmt(s.tau_analytic[i]));
@@ -368,8 +392,8 @@ pub fn series_csv(report: &SimulationReport) -> Result<Vec<u8>, Error> {
                 rec.push(fmt(s.power_analytic[k]));
                 rec.push(fmt(s.power[k]));
             }
-            w.write_record(&rec).map_err(csv_err)?;
+            rows.push(rec);
         }
     }
-    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+    csv_table(&series_header(report), &rows)
 }

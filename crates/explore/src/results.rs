@@ -8,7 +8,7 @@ use crate::screen::{self, Outcome, Screened};
 use crate::space::Space;
 use pkm_model::energy::Accounting;
 use pkm_model::error::Error;
-use pkm_scenario::tables::fmt;
+use pkm_scenario::tables::{csv_table, fmt};
 use std::path::Path;
 
 /// Format of the merged results file.
@@ -124,26 +124,27 @@ fn csv_err(e: csv::Error) -> Error {
     Error::Invalid(format!("csv: {e}"))
 }
 
-/// `rows` as CSV text (with the header).
+/// `rows` as CSV text (with the header), through the one CSV writer.
 pub fn to_csv(space: &Space, rows: &[Row]) -> Result<Vec<u8>, Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(header(space)).map_err(csv_err)?;
-    for r in rows {
-        let mut rec = vec![r.design.to_string(), r.status.clone()];
-        rec.extend(r.values.iter().map(|&v| fmt(v)));
-        match &r.screened {
-            Some(s) => {
-                rec.extend(s.energy.iter().map(|&e| fmt(e)));
-                rec.push(fmt(s.min_leg_measure));
-                rec.push(fmt(s.min_parallel_measure));
-                rec.push(s.samples.to_string());
+    let records: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            let mut rec = vec![r.design.to_string(), r.status.clone()];
+            rec.extend(r.values.iter().map(|&v| fmt(v)));
+            match &r.screened {
+                Some(s) => {
+                    rec.extend(s.energy.iter().map(|&e| fmt(e)));
+                    rec.push(fmt(s.min_leg_measure));
+                    rec.push(fmt(s.min_parallel_measure));
+                    rec.push(s.samples.to_string());
+                }
+                None => rec.extend(std::iter::repeat_n(String::new(), 7)),
             }
-            None => rec.extend(std::iter::repeat_n(String::new(), 7)),
-        }
-        rec.push(r.reason.clone());
-        w.write_record(&rec).map_err(csv_err)?;
-    }
-    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+            rec.push(r.reason.clone());
+            rec
+        })
+        .collect();
+    csv_table(&header(space), &records)
 }
 
 /// Reads rows written by [`to_csv`] for `space`; errors name the file and line.

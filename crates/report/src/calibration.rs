@@ -281,11 +281,89 @@ pub fn markdown(report: &CalibrationReport) -> String {
     let mut out = String::new();
     method_text(&mut out, report);
     baseline_text(&mut out, report);
+    if let Some(h) = &report.heldout {
+        heldout_summary(&mut out, h);
+    }
     for f in [&report.heldout, &report.all].into_iter().flatten() {
         fit_section(&mut out, f, report);
     }
     findings_text(&mut out, report);
     out
+}
+
+/// The held-out test in plain words: what was fitted and what held out (counted), the
+/// in-sample and held-out errors, and what each guide direction of the guided leg predicts.
+fn heldout_summary(out: &mut String, f: &FitReport) {
+    let fitted = f.cells.iter().filter(|c| c.fitted).count();
+    let held = f.cells.len() - fitted;
+    let _ = writeln!(
+        out,
+        "### Held-out test
+"
+    );
+    let _ = write!(
+        out,
+        "The fit `{}` ({}) sees {fitted} cells and predicts the other {held}, which it never saw. In sample the RMS of ln(model/paper) is {:.4} (Spearman ρ = {:.3}).",
+        f.id, f.title, f.in_sample.rms_log, f.in_sample.spearman
+    );
+    if let Some(h) = &f.held_out {
+        let _ = write!(
+            out,
+            " On the held-out cells it is {:.4} (Spearman ρ = {:.3}, largest |ln ratio| {:.4}, a factor {:.3}).",
+            h.rms_log,
+            h.spearman,
+            h.max_abs_log,
+            h.max_abs_log.exp()
+        );
+    }
+    let dir = |g: &pkm_agreement::calibration::GuideChoice| {
+        format!(
+            "leg {} along {}x",
+            g.leg + 1,
+            if g.sign > 0 { "+" } else { "−" }
+        )
+    };
+    let Some(used) = f.guide_sensitivity.iter().find(|g| g.used) else {
+        let _ = writeln!(out, "\n");
+        return;
+    };
+    let predicted = |g: &pkm_agreement::calibration::GuideChoice| {
+        let m = g
+            .held_out
+            .as_ref()
+            .map(|m| {
+                format!(
+                    "held-out RMS ln ratio {:.4}, Spearman ρ = {:.3}",
+                    m.rms_log, m.spearman
+                )
+            })
+            .unwrap_or_else(|| "a cell is unreachable or singular".into());
+        let c = g
+            .delta_claim
+            .as_ref()
+            .map(|c| format!("; the paper's best-δ claim {}", c.verdict()))
+            .unwrap_or_default();
+        format!("{m}{c}")
+    };
+    let _ = writeln!(
+        out,
+        "\n\nThe fit cannot choose the guide of the (P)RRR+2RRR (none of its cells is fitted) and keeps the bundled {}: {}.",
+        dir(used),
+        predicted(used)
+    );
+    let alternative = f
+        .guide_sensitivity
+        .iter()
+        .find(|g| !g.used && g.leg == used.leg && g.sign != used.sign);
+    if let Some(g) = alternative {
+        let _ = writeln!(
+            out,
+            "The other direction of the same guide, {}, would give {} (search fidelity, the fit's time scale; shown, not used for any selection). Every guide choice is in the table of the fit below.",
+            dir(g),
+            predicted(g)
+        );
+    }
+    let _ = writeln!(out);
 }
 
 /// The heading, the objective, the constraints, the search and the evaluation fidelities.
@@ -410,8 +488,8 @@ pub fn cells_csv(report: &CalibrationReport) -> Result<Vec<u8>, Error> {
             rows.push(vec![
                 f.id.clone(),
                 c.cell.machine.name().to_string(),
-                format!("{}", c.cell.phi_deg),
-                c.cell.delta.map(|d| format!("{d}")).unwrap_or_default(),
+                fmt(c.cell.phi_deg),
+                c.cell.delta.map(fmt).unwrap_or_default(),
                 c.fitted.to_string(),
                 fmt(c.cell.energy),
                 c.model.map(fmt).unwrap_or_default(),

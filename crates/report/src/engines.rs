@@ -1,7 +1,7 @@
 //! The report's sections built from the engine adapters' plain results: the closed-chain
 //! Rapier simulation ([`simulation_section`]), the link-collision sweep ([`collision_section`]),
-//! the cross-machine orientation claim ([`orientation_claim_section`]) and the fitted paper
-//! machines ([`fitted_section`]).
+//! and the cross-machine orientation claim ([`orientation_claim_section`]); the fitted paper
+//! machines are in [`crate::paper`].
 //!
 //! A part that failed to run (a diverging simulation, an unreachable trajectory sample) becomes
 //! a failing check naming the error, never a missing section.
@@ -10,14 +10,11 @@ use super::markdown::{cell, num, sig, table};
 use super::plots::{self, Band, Line, Panel, Style, VLine};
 use super::sections::slug;
 use super::Section;
-use pkm_agreement::paper::PaperComparison;
 use pkm_agreement::study::{Budget, Certified};
 use pkm_agreement::Check;
 use pkm_engines::collision::{self, CollisionReport, PhiInterval};
 use pkm_engines::simulation::{Run, RunKind, SimulationReport};
-use pkm_model::energy::Accounting;
 use pkm_model::error::Error;
-use pkm_model::sweep::CellResult;
 use pkm_scenario::collision::CollisionSpec;
 use pkm_scenario::tables::fmt;
 use pkm_scenario::Scenario;
@@ -969,101 +966,4 @@ pub fn orientation_claim_section(checks: Vec<Check>) -> Option<Section> {
     );
     s.checks = checks;
     Some(s)
-}
-
-/// The fitted paper machines (`scenarios/fitted/`, written by `cargo xtask calibrate`),
-/// evaluated by this run on the Table-2 grid and compared with the paper like the bundled
-/// machines; their claims are findings.
-pub fn fitted_section(
-    fitted: &[Scenario],
-    results: &[CellResult],
-    failed: &[(String, String)],
-    comparison: &PaperComparison,
-    accounting: Accounting,
-) -> Section {
-    let mut s = Section::new("Calibration: the fitted paper machines");
-    s.text(format!(
-        "`cargo xtask calibrate` fits what the paper omits (geometry, centres of mass, inertia \
-         reference, working modes, guide leg and sign, timing, accounting) to Table 2 and writes \
-         the fitted machines to {}; its own report, with the held-out test (fit on the 3RRR and \
-         4RRR columns, predict the (P)RRR+2RRR), the fitted values and their profiles, is \
-         [calibration/calibration.md](calibration/calibration.md). This run re-evaluates the \
-         fitted scenarios itself ({} cells, accounting `{}`) and compares them with the paper:",
-        fitted
-            .iter()
-            .map(|f| format!("`{}`", f.path.display()))
-            .collect::<Vec<_>>()
-            .join(", "),
-        results.len(),
-        accounting.name()
-    ));
-    s.text(table(
-        &[
-            "accounting",
-            "cells",
-            "Spearman ρ",
-            "RMS ln(normalised ratio)",
-            "median run/paper",
-            "claims held",
-        ],
-        &fit_rows(comparison, accounting),
-    ));
-    if !failed.is_empty() {
-        s.text(format!(
-            "Cells that could not be evaluated: {}",
-            failed
-                .iter()
-                .map(|(c, e)| format!("{c}: {}", cell(e)))
-                .collect::<Vec<_>>()
-                .join("; ")
-        ));
-    }
-    s.checks = comparison
-        .checks()
-        .into_iter()
-        .map(|mut c| {
-            c.scenario = "fitted".into();
-            c.finding()
-        })
-        .collect();
-    for f in fitted {
-        s.assume(
-            format!("{}: fitted scenario", f.name),
-            format!(
-                "{} (values marked FITTED there; written by `cargo xtask calibrate`)",
-                f.path.display()
-            ),
-        );
-    }
-    s
-}
-
-/// One row per accounting of the fitted machines' agreement with the paper: cells compared, rank
-/// correlation, RMS log of the normalised ratio, median ratio and claims held (the fitted
-/// accounting marked).
-fn fit_rows(comparison: &PaperComparison, accounting: Accounting) -> Vec<Vec<String>> {
-    let or_dash =
-        |v: Option<f64>, digits: usize| v.map(|v| sig(v, digits)).unwrap_or_else(|| "—".into());
-    comparison
-        .fits
-        .iter()
-        .map(|f| {
-            vec![
-                format!(
-                    "`{}`{}",
-                    f.accounting.name(),
-                    if f.accounting == accounting {
-                        " (fitted)"
-                    } else {
-                        ""
-                    }
-                ),
-                f.cells.to_string(),
-                or_dash(f.spearman, 3),
-                or_dash(f.rms_log_normalised, 3),
-                or_dash(f.median_ratio, 4),
-                format!("{}/{}", f.claims_held, f.claims_evaluated),
-            ]
-        })
-        .collect()
 }

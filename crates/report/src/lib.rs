@@ -29,6 +29,7 @@ pub mod explore;
 pub mod kinds;
 pub mod markdown;
 pub mod online;
+pub mod paper;
 pub mod plots;
 pub mod provenance;
 pub mod sections;

@@ -177,6 +177,9 @@ pub struct Panel {
     pub categories: Vec<String>,
     /// Height of the data area (px).
     pub height: u32,
+    /// A logarithmic y axis: the data are drawn at log₁₀ y, the ticks labelled in y itself
+    /// (values ≤ 0 are left out).
+    pub log_y: bool,
 }
 
 impl Panel {
@@ -190,6 +193,22 @@ impl Panel {
             y_range: None,
             categories: Vec::new(),
             height: HEIGHT - TITLE_H as u32 - X_AREA,
+            log_y: false,
+        }
+    }
+
+    /// The same panel on a logarithmic y axis.
+    pub fn log_y(mut self) -> Self {
+        self.log_y = true;
+        self
+    }
+
+    /// The points of line `l` that can be drawn: those with y > 0 on a logarithmic axis.
+    fn drawn(&self, l: &Line) -> Vec<(f64, f64)> {
+        if self.log_y {
+            l.points().into_iter().filter(|p| p.1 > 0.0).collect()
+        } else {
+            l.points()
         }
     }
 
@@ -203,12 +222,17 @@ impl Panel {
         if !self.categories.is_empty() {
             return (0.5, self.categories.len() as f64 + 0.5);
         }
-        self.y_range.unwrap_or_else(|| {
-            range(
-                self.lines.iter().flat_map(|l| l.points()).map(|p| p.1),
-                0.05,
-            )
-        })
+        if let Some(r) = self.y_range {
+            return r;
+        }
+        let ys = self.lines.iter().flat_map(|l| self.drawn(l)).map(|p| p.1);
+        if self.log_y {
+            // Padded by 5 % of the span in log₁₀ y.
+            let (lo, hi) = range(ys.map(f64::log10), 0.05);
+            (10f64.powf(lo), 10f64.powf(hi))
+        } else {
+            range(ys, 0.05)
+        }
     }
 }
 
@@ -488,6 +512,9 @@ fn draw_panel(
     x_range: (f64, f64),
     last: bool,
 ) -> DrawResult {
+    if p.log_y {
+        return draw_log_panel(area, p, x_label, x_range, last);
+    }
     let (y0, y1) = p.y_extent();
     let mut chart = ChartBuilder::on(area)
         .margin_left(6)
@@ -549,7 +576,7 @@ fn draw_panel(
     }
     for (k, l) in p.lines.iter().enumerate() {
         let c = palette(l.colour.unwrap_or(k));
-        let pts = l.points();
+        let pts = p.drawn(l);
         match l.style {
             Style::Solid => {
                 chart.draw_series(LineSeries::new(pts, c.stroke_width(2)))?;
@@ -565,6 +592,68 @@ fn draw_panel(
             }
             Style::Bar => {
                 chart.draw_series(LineSeries::new(pts, c.stroke_width(12)))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Round tick values of a logarithmic axis over `lo..hi` (> 0): the mantissas 1, 1.5, 2, 3, 4,
+/// 5, 6 and 8 of every decade the range touches.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    const MANTISSAS: [f64; 8] = [1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0];
+    let (d0, d1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    (d0..=d1.min(d0 + 12))
+        .flat_map(|d| MANTISSAS.iter().map(move |m| m * 10f64.powi(d)))
+        .filter(|v| *v >= lo && *v <= hi)
+        .collect()
+}
+
+/// One panel on a logarithmic y axis over `x_range` (its lines only: no bands, marks or
+/// categories); the x axis label only when `last`.
+fn draw_log_panel(
+    area: &Area,
+    p: &Panel,
+    x_label: &str,
+    x_range: (f64, f64),
+    last: bool,
+) -> DrawResult {
+    let (y0, y1) = p.y_extent();
+    let mut chart = ChartBuilder::on(area)
+        .margin_left(6)
+        .margin_right(18)
+        .margin_top(8)
+        .x_label_area_size(if last { X_AREA } else { X_AREA_TICKS })
+        .y_label_area_size(Y_AREA)
+        .build_cartesian_2d(
+            x_range.0..x_range.1,
+            (y0..y1).log_scale().with_key_points(log_ticks(y0, y1)),
+        )?;
+    chart
+        .configure_mesh()
+        .x_labels(6)
+        .y_labels(12)
+        .x_desc(if last { x_label } else { "" })
+        .y_desc(p.y_label.as_str())
+        .label_style((FONT, TEXT))
+        .axis_desc_style((FONT, TEXT))
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(WHITE)
+        .draw()?;
+    for (k, l) in p.lines.iter().enumerate() {
+        let c = palette(l.colour.unwrap_or(k));
+        let pts = p.drawn(l);
+        match l.style {
+            Style::Markers => {
+                chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled())))?;
+            }
+            Style::Dashed => {
+                chart.draw_series(DashedLineSeries::new(pts, 7, 4, c.stroke_width(2)))?;
+            }
+            _ => {
+                chart.draw_series(LineSeries::new(pts, c.stroke_width(2)))?;
             }
         }
     }

@@ -97,8 +97,24 @@ pub fn check_finite_csv(bytes: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
+/// The platform-state columns of a states table: name without and with its SI unit suffix
+/// (m, rad and their rates). [`read_states`] takes either spelling, [`torques_csv`] writes the
+/// suffixed one, so its output reads back as input.
+pub const STATE_COLUMNS: [(&str, &str); 9] = [
+    ("x", "x_m"),
+    ("y", "y_m"),
+    ("phi", "phi_rad"),
+    ("xd", "xd_m_per_s"),
+    ("yd", "yd_m_per_s"),
+    ("phid", "phid_rad_per_s"),
+    ("xdd", "xdd_m_per_s2"),
+    ("ydd", "ydd_m_per_s2"),
+    ("phidd", "phidd_rad_per_s2"),
+];
+
 /// Platform states read from a CSV with the header columns
-/// `x,y,phi,xd,yd,phid,xdd,ydd,phidd` (any order; m, rad and their rates).
+/// `x,y,phi,xd,yd,phid,xdd,ydd,phidd` or their unit-suffixed names
+/// ([`STATE_COLUMNS`]; any order; m, rad and their rates).
 pub fn read_states(path: &Path) -> Result<Vec<Motion>, Error> {
     let file = path.display().to_string();
     let bytes = read_input(path, MAX_TABLE_BYTES)?;
@@ -126,14 +142,17 @@ pub fn read_states(path: &Path) -> Result<Vec<Motion>, Error> {
         });
     }
     let mut idx = [0usize; 9];
-    for (k, c) in COLS.iter().enumerate() {
+    for (k, (c, suffixed)) in STATE_COLUMNS.iter().enumerate() {
         idx[k] = headers
             .iter()
-            .position(|h| h == *c)
+            .position(|h| h == *c || h == *suffixed)
             .ok_or_else(|| Error::Input {
                 file: file.clone(),
                 line: 1,
-                reason: format!("missing column `{c}` (need {})", COLS.join(",")),
+                reason: format!(
+                    "missing column `{c}` or `{suffixed}` (need {})",
+                    COLS.join(",")
+                ),
             })?;
     }
     let mut out = Vec::new();
@@ -170,22 +189,19 @@ pub fn read_states(path: &Path) -> Result<Vec<Motion>, Error> {
     Ok(out)
 }
 
-/// Inverse dynamics at every state, as CSV text: the input columns, then `theta_i`,
-/// `thetad_i`, `tau_i` (minimum norm for redundant actuation) and `f_guide_k`. A state that is
-/// unreachable or singular fails with its line in `input` (header = line 1).
+/// Inverse dynamics at every state, as CSV text: the input columns (with their units,
+/// [`STATE_COLUMNS`]), then `theta_i_rad`, `thetad_i_rad_per_s`, `tau_i_nm` (minimum norm for
+/// redundant actuation) and `f_guide_k_n`. A state that is unreachable or singular fails with
+/// its line in `input` (header = line 1).
 pub fn torques_csv(model: &Mechanism, states: &[Motion], input: &str) -> Result<Vec<u8>, Error> {
     let n = model.n_legs();
     let guides: Vec<usize> = model.guided_legs().collect();
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let mut header: Vec<String> = ["x", "y", "phi", "xd", "yd", "phid", "xdd", "ydd", "phidd"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    for p in ["theta", "thetad", "tau"] {
-        header.extend((1..=n).map(|i| format!("{p}_{i}")));
+    let mut header: Vec<String> = STATE_COLUMNS.iter().map(|(_, h)| h.to_string()).collect();
+    for (p, unit) in [("theta", "rad"), ("thetad", "rad_per_s"), ("tau", "nm")] {
+        header.extend((1..=n).map(|i| format!("{p}_{i}_{unit}")));
     }
-    header.extend((1..=guides.len()).map(|k| format!("f_guide_{k}")));
-    w.write_record(&header).map_err(csv_err)?;
+    header.extend((1..=guides.len()).map(|k| format!("f_guide_{k}_n")));
+    let mut rows = Vec::with_capacity(states.len());
     let mut data = Data::new(model);
     for (row, m) in states.iter().enumerate() {
         dynamics::inverse_dynamics(model, &mut data, m).map_err(|e| Error::Input {
@@ -220,15 +236,14 @@ pub fn torques_csv(model: &Mechanism, states: &[Motion], input: &str) -> Result<
         rec.extend(data.legs.iter().map(|l| fmt(l.theta_dot)));
         rec.extend(data.tau.iter().map(|&t| fmt(t)));
         rec.extend(guides.iter().map(|&i| fmt(data.guide_force[i])));
-        w.write_record(&rec).map_err(csv_err)?;
+        rows.push(rec);
     }
-    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+    csv_table(&header, &rows)
 }
 
 /// The analytic sweep as CSV text: one row per (scenario, φ, δ) with every accounting's energy,
 /// the peak torque and the smallest singularity measures.
 pub fn energy_csv(results: &[CellResult]) -> Result<Vec<u8>, Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec![
         "scenario".to_string(),
         "manipulator".into(),
@@ -247,14 +262,14 @@ pub fn energy_csv(results: &[CellResult]) -> Result<Vec<u8>, Error> {
         "min_parallel_measure".into(),
         "samples".into(),
     ]);
-    w.write_record(&header).map_err(csv_err)?;
+    let mut rows = Vec::with_capacity(results.len());
     for r in results {
         let t = &r.totals;
         let mut rec = vec![
             r.scenario.clone(),
             r.paper_column.clone().unwrap_or_default(),
-            format!("{:.6}", r.cell.phi.to_degrees()),
-            r.cell.delta.map(|d| format!("{d}")).unwrap_or_default(),
+            fmt(r.cell.phi.to_degrees()),
+            r.cell.delta.map(fmt).unwrap_or_default(),
         ];
         rec.extend(t.energy.iter().map(|&e| fmt(e)));
         rec.push(fmt(t.peak_torque.iter().cloned().fold(0.0, f64::max)));
@@ -262,13 +277,14 @@ pub fn energy_csv(results: &[CellResult]) -> Result<Vec<u8>, Error> {
         rec.push(fmt(t.min_leg_measure));
         rec.push(fmt(t.min_parallel_measure));
         rec.push(t.samples.to_string());
-        w.write_record(&rec).map_err(csv_err)?;
+        rows.push(rec);
     }
-    w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
+    csv_table(&header, &rows)
 }
 
 /// The one CSV writer: `header` then `rows`, RFC 4180 quoting, `\n` line ends. Numbers in the
-/// rows are expected to be formatted with [`fmt`], the one number format.
+/// rows are expected to be formatted with [`fmt`], the one number format; counts are written
+/// as integers, booleans as `true`/`false`, and every header names its SI unit as a suffix.
 pub fn csv_table<H: AsRef<str>>(header: &[H], rows: &[Vec<String>]) -> Result<Vec<u8>, Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(header.iter().map(|h| h.as_ref()))
@@ -279,7 +295,8 @@ pub fn csv_table<H: AsRef<str>>(header: &[H], rows: &[Vec<String>]) -> Result<Ve
     w.into_inner().map_err(|e| Error::Invalid(e.to_string()))
 }
 
-/// A float formatted for CSV: shortest round-trip representation.
+/// A float formatted for CSV, the one number format: shortest round-trip representation in
+/// exponent form (`{:e}`), so `fmt(cell.parse()) == cell` for every number cell written.
 pub fn fmt(v: f64) -> String {
     format!("{v:e}")
 }
