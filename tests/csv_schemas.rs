@@ -151,9 +151,6 @@ const DIMENSIONLESS: [&str; 9] = [
     "time_scale",
 ];
 
-/// Report CSVs whose writer lives outside the report's renderers and is migrated to the one
-/// format separately (the link-collision sweep table of `pkm_engines::collision::table`).
-const WRITTEN_ELSEWHERE: [&str; 1] = ["collision_sweep.csv"];
 
 /// Whether a numeric column's header names its unit or a dimensionless quantity.
 fn has_unit(h: &str) -> bool {
@@ -243,7 +240,7 @@ fn assert_every_csv_is_tidy(out: &Path) {
                 dirs.push(p);
                 continue;
             }
-            if !name.ends_with(".csv") || WRITTEN_ELSEWHERE.contains(&name.as_str()) {
+            if !name.ends_with(".csv") {
                 continue;
             }
             let (head, rows) = read(&p);
@@ -282,13 +279,10 @@ fn torques_table_is_tidy_and_reads_back() {
 }
 
 /// One CSV writer: no source file of the workspace builds a `csv::Writer` except
-/// `pkm_scenario::tables` (and the collision sweep table, migrated separately).
+/// `pkm_scenario::tables`.
 #[test]
 fn one_csv_writer_in_the_sources() {
-    const ALLOWED: [&str; 2] = [
-        "crates/scenario/src/tables.rs",
-        "crates/engines/src/collision/table.rs",
-    ];
+    const ALLOWED: [&str; 1] = ["crates/scenario/src/tables.rs"];
     let needles = [
         ["csv", "::Writer"].concat(),
         ["csv", "::WriterBuilder"].concat(),
