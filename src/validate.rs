@@ -300,15 +300,20 @@ pub fn validate_suite(
     let settings = search_settings(full);
     let raw = engines_and_sweep(suite, progress);
     let scored = score(&suite.scenarios, &raw, progress);
-    let (maps, optima) = maps_and_optimum(&suite.scenarios, &raw, &settings, progress);
+    let fast: Vec<&Scenario> = suite.scenarios.iter().collect();
+    let (maps, optima) = maps_and_optimum(&fast, &raw.ok, &raw.collided, &settings, progress);
     let paper = compare_with_paper(suite, &raw);
     let drives = drive_studies(&suite.scenarios, &raw, progress);
     let online = online_redundancy(&suite.scenarios, &optima, progress);
     let study = design_study(suite, progress)?;
+    let mut general_run = general_stages(&general, &settings, progress);
+    let general_optima = std::mem::take(&mut general_run.optima);
     progress.begin("report", 1);
-    let mut report = assemble(suite, full, &settings, &raw, scored, maps, optima, &paper)?;
+    let general_rows = general_optimum_rows(&general, &general_run, general_optima);
+    let results = (scored, maps, optima);
+    let mut report = assemble(suite, full, &settings, &raw, results, &paper, general_rows)?;
     let at = suite.scenarios.len().min(report.sections.len());
-    let general = general_sections(&general, &general_poses, progress)?;
+    let general = general_sections(&general, &general_poses, general_run)?;
     report.sections.splice(at..at, general);
     if !online.is_empty() {
         report.sections.push(online_section(&online)?);
@@ -325,6 +330,38 @@ pub fn validate_suite(
     };
     progress.end();
     Ok(Validation { report, written })
+}
+
+/// The check `validate` runs on general-path scenarios before anything is written
+/// ([`general_poses`]): every sample of every cell of every scenario of `scenarios` on the
+/// general path through every leg's loop closure. Errors name the file, the leg, the field and
+/// the sample; a scenario on the fast path is not visited.
+pub fn check_general_poses(scenarios: &[Scenario]) -> Result<(), Error> {
+    let general: Vec<&Scenario> = scenarios
+        .iter()
+        .filter(|s| s.needs_general_path())
+        .collect();
+    general_poses(&general, &agreement::Silent).map(|_| ())
+}
+
+/// The analytic Table-2 sweep of `scenarios`, each on its own path: the fast path's
+/// [`sweep::run_cell`], or the general path's energy with the guides following their δ(t)
+/// (`agreement::analytic::general_cell`); cells in scenario and sweep order, in parallel.
+/// Fails on the first cell (in that order) that cannot be evaluated.
+pub fn sweep_any(scenarios: &[Scenario]) -> Result<Vec<CellResult>, Error> {
+    let jobs: Vec<(&Scenario, Cell)> = scenarios
+        .iter()
+        .flat_map(|s| sweep::cells(s).into_iter().map(move |c| (s, c)))
+        .collect();
+    jobs.par_iter()
+        .map(|(s, c)| {
+            if s.needs_general_path() {
+                agreement::analytic::general_cell(s, c)
+            } else {
+                sweep::run_cell(*s, c)
+            }
+        })
+        .collect()
 }
 
 /// The general path's first stage, before anything is written: every cell of every
@@ -357,19 +394,12 @@ fn general_poses(
 }
 
 /// Why a stage is not run for a general-path scenario: (stage, reason), in report order. The
-/// maps and optimum search (not wired to the general path), the drives (rotary motors on base
-/// revolutes), the paper comparison (Table 2 holds the paper's three machines off-line) and the
-/// animation (it draws RRR legs) take the paper's family only.
+/// drives (rotary motors on base revolutes), the paper comparison (Table 2 holds the paper's
+/// three machines off-line) and the animation (it draws RRR legs) take the paper's family only.
 fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
     let mut v = vec![
         (
-            "energy maps and optimum search".to_string(),
-            "their stages are not yet wired to the general path (each cell's energy on it is \
-             in the table above)"
-                .into(),
-        ),
-        (
-            "drives".into(),
+            "drives".to_string(),
             "the drive models are rotary motors on base revolutes with guides held".into(),
         ),
         (
@@ -388,21 +418,37 @@ fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
     v
 }
 
-/// The general path's sections: per scenario, the energy of every cell on the general path
-/// (in parallel, results in grid order), its self-checks, and the stages not run for it.
-fn general_sections(
+/// The general path's computed results, one entry per general-path scenario, in order.
+struct GeneralRun {
+    /// Every cell, in sweep order.
+    cells: Vec<Vec<CellOutcome>>,
+    /// The cells that could be evaluated.
+    ok: Vec<Vec<CellResult>>,
+    /// The simulation at certified settings.
+    simulated: Vec<Result<Certified, Error>>,
+    /// The collision sweep over φ.
+    collided: Vec<Result<CollisionReport, Error>>,
+    /// The energy maps and energy-against-y profiles.
+    maps: Vec<Vec<Result<MapRun, Error>>>,
+    /// The optimum searches.
+    optima: Vec<Vec<Result<Optimum, Error>>>,
+}
+
+/// The general path's stages after its poses: the energy of every cell on the general path
+/// (in parallel, results in grid order) and its self-checks, the engines
+/// ([`general_engines`]), then the energy maps and the optimum search on the general path
+/// behind the collision sweep's feasible intervals, as for the other scenarios
+/// ([`maps_and_optimum`]).
+fn general_stages(
     scenarios: &[&Scenario],
-    poses: &[Vec<agreement::analytic::PathPoses>],
+    settings: &Settings,
     progress: &dyn Progress,
-) -> Result<Vec<Section>, Error> {
+) -> GeneralRun {
     let jobs: Vec<(usize, Cell)> = scenarios
         .iter()
         .enumerate()
         .flat_map(|(k, s)| sweep::cells(*s).into_iter().map(move |c| (k, c)))
         .collect();
-    if jobs.is_empty() {
-        return Ok(Vec::new());
-    }
     progress.begin("general path", jobs.len() as u64);
     let cells: Vec<(usize, CellOutcome)> = jobs
         .into_par_iter()
@@ -413,21 +459,65 @@ fn general_sections(
         })
         .collect();
     let cells = group(scenarios.len(), cells);
-    let engines = general_engines(scenarios);
+    let (simulated, collided): (Vec<_>, Vec<_>) = general_engines(scenarios).into_iter().unzip();
+    progress.end();
+    let ok: Vec<Vec<CellResult>> = cells.iter().map(|c| feasible(c)).collect();
+    let (maps, optima) = maps_and_optimum(scenarios, &ok, &collided, settings, progress);
+    GeneralRun {
+        cells,
+        ok,
+        simulated,
+        collided,
+        maps,
+        optima,
+    }
+}
+
+/// The general-path scenarios' rows of the optimum-search section.
+fn general_optimum_rows<'a>(
+    scenarios: &[&'a Scenario],
+    run: &'a GeneralRun,
+    optima: Vec<Vec<Result<Optimum, Error>>>,
+) -> Vec<OptimumRow<'a>> {
+    scenarios
+        .iter()
+        .zip(optima)
+        .enumerate()
+        .map(|(k, (sc, searches))| OptimumRow {
+            scenario: sc,
+            grid_best: best_cell(&run.ok[k], sc.accounting),
+            searches,
+            cells: &run.ok[k],
+            collision: run.collided[k].as_ref().ok(),
+        })
+        .collect()
+}
+
+/// The general path's sections: per scenario, the energy of every cell on the general path,
+/// its self-checks, the stages not run for it, its simulation, its collision sweep and its
+/// energy maps.
+fn general_sections(
+    scenarios: &[&Scenario],
+    poses: &[Vec<agreement::analytic::PathPoses>],
+    run: GeneralRun,
+) -> Result<Vec<Section>, Error> {
     let checks: Vec<Vec<Check>> = scenarios
         .par_iter()
-        .zip(&cells)
+        .zip(&run.cells)
         .zip(poses)
         .map(|((sc, c), p)| agreement::analytic::general_checks(sc, c, p))
         .collect();
-    progress.end();
-    scenarios
-        .iter()
-        .zip(cells)
+    let per_scenario = run
+        .cells
+        .into_iter()
         .zip(poses)
         .zip(checks)
-        .zip(engines)
-        .map(|((((sc, c), p), ch), (sim, col))| {
+        .zip(run.simulated.into_iter().zip(run.collided))
+        .zip(run.maps);
+    scenarios
+        .iter()
+        .zip(per_scenario)
+        .map(|(sc, ((((c, p), ch), (sim, col)), maps))| {
             let mut sec =
                 pkm_report::kinds::general_scenario_section(sc, p, &c, ch, &not_run_for(sc))?;
             let sim_checks = sim.as_ref().map(simulation_checks).unwrap_or_default();
@@ -438,6 +528,7 @@ fn general_sections(
             sec.subsections.extend([
                 engines::simulation_section(sc, &sim, sim_checks)?,
                 engines::collision_section(sc, &col, col_checks)?,
+                sections::maps_section(sc, &maps)?,
             ]);
             Ok(sec)
         })
@@ -687,10 +778,13 @@ type MapsAndOptima = (
     Vec<Vec<Result<Optimum, Error>>>,
 );
 
-/// Stage 3: the energy maps and the optimum search, overlapped on the cores.
+/// Stage 3: the energy maps and the optimum search, overlapped on the cores, from each
+/// scenario's feasible cells (`ok`, the maps' δ) and collision sweep (`collided`, the
+/// search's admissible φ).
 fn maps_and_optimum(
-    scenarios: &[Scenario],
-    raw: &Raw,
+    scenarios: &[&Scenario],
+    ok: &[Vec<CellResult>],
+    collided: &[Result<CollisionReport, Error>],
     settings: &Settings,
     progress: &dyn Progress,
 ) -> MapsAndOptima {
@@ -712,8 +806,8 @@ fn maps_and_optimum(
             map_jobs
                 .into_par_iter()
                 .map(|(k, p)| {
-                    let sc = &scenarios[k];
-                    let delta = maps::map_delta(&raw.ok[k], sc.accounting);
+                    let sc = scenarios[k];
+                    let delta = maps::map_delta(&ok[k], sc.accounting);
                     let r = maps::map_run(sc, p.to_radians(), delta, sc.accounting);
                     progress.advance(1);
                     (k, r)
@@ -724,7 +818,7 @@ fn maps_and_optimum(
             searches
                 .into_par_iter()
                 .map(|(k, sp)| {
-                    let r = optimum_search(&scenarios[k], &raw.collided[k], &sp, settings);
+                    let r = optimum_search(scenarios[k], &collided[k], &sp, settings);
                     progress.advance(1);
                     (k, r)
                 })
@@ -735,22 +829,27 @@ fn maps_and_optimum(
     (group(scenarios.len(), maps), group(scenarios.len(), found))
 }
 
-/// One optimum search, within the collision sweep's feasible φ intervals when it ran.
+/// One optimum search, within the collision sweep's feasible φ intervals when it ran; a
+/// general-path scenario's energies on the general path, its guides following their δ(t)
+/// (`agreement::analytic::general_energies`).
 fn optimum_search(
     sc: &Scenario,
     collided: &Result<CollisionReport, Error>,
     space: &SearchSpace,
     settings: &Settings,
 ) -> Result<Optimum, Error> {
-    match collided {
+    let inside = |phi: f64, _delta: Option<f64>| match collided {
         Ok(r) => {
             let iv: &[PhiInterval] = &r.feasible;
-            let inside = |phi: f64, _delta: Option<f64>| {
-                iv.iter().any(|i| phi >= i.lo - 1e-9 && phi <= i.hi + 1e-9)
-            };
-            optimum::search(sc, sc.accounting, space, settings, &inside)
+            iv.iter().any(|i| phi >= i.lo - 1e-9 && phi <= i.hi + 1e-9)
         }
-        Err(_) => optimum::search(sc, sc.accounting, space, settings, &optimum::always),
+        Err(_) => true,
+    };
+    if sc.needs_general_path() {
+        let energy = agreement::analytic::general_energies(sc);
+        optimum::search_with(sc, sc.accounting, space, settings, &inside, &energy)
+    } else {
+        optimum::search(sc, sc.accounting, space, settings, &inside)
     }
 }
 
@@ -907,17 +1006,20 @@ fn drives_section(studies: &DriveStudies) -> Result<Section, Error> {
 
 /// Stage 7: the report from the computed results — one section per scenario, the orientation
 /// claim, the paper comparison, the fitted machines, the optimum search. Its arguments are the
-/// results of the stages before it, one each.
-#[allow(clippy::too_many_arguments)]
+/// results of the stages before it; the general-path scenarios' optimum rows follow the other
+/// scenarios'.
 fn assemble(
     suite: &Suite,
     full: bool,
     settings: &Settings,
     raw: &Raw,
-    scored: Scored,
-    maps: Vec<Vec<Result<MapRun, Error>>>,
-    optima: Vec<Vec<Result<Optimum, Error>>>,
+    (scored, maps, optima): (
+        Scored,
+        Vec<Vec<Result<MapRun, Error>>>,
+        Vec<Vec<Result<Optimum, Error>>>,
+    ),
     paper: &Paper,
+    general_rows: Vec<OptimumRow>,
 ) -> Result<Report, Error> {
     let mut report = Report {
         title: "pkm-harness validation report".into(),
@@ -992,6 +1094,7 @@ fn assemble(
             cells: &raw.ok[k],
             collision: raw.collided[k].as_ref().ok(),
         })
+        .chain(general_rows)
         .collect();
     report
         .sections

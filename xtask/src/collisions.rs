@@ -38,7 +38,7 @@ fn print_report(r: &CollisionReport) {
 /// `<out>/<scenario>.csv` and one SVG per limiting pair.
 pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
     let out = OutputDir::claim(&a.out)?;
-    let sc = common::load_fast(&a.scenarios, limits, "collisions")?;
+    let sc = common::load_checked(&a.scenarios, limits)?;
     let mut reports = Vec::new();
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     let mut ok = true;

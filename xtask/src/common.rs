@@ -198,31 +198,14 @@ pub fn load(args: &[String], limits: &Limits) -> Result<Vec<Scenario>> {
     Ok(sc)
 }
 
-/// [`load`] for a command that runs the fast path (base-actuated RRR legs, guides held): a
-/// scenario on the general path is refused when named, skipped with a note when it is one of
-/// the bundled scenarios taken by default.
-pub fn load_fast(args: &[String], limits: &Limits, command: &str) -> Result<Vec<Scenario>> {
-    let mut kept = Vec::new();
-    for sc in load(args, limits)? {
-        if !sc.needs_general_path() {
-            kept.push(sc);
-            continue;
-        }
-        let why = format!(
-            "{}: `cargo xtask {command}` runs RRR legs actuated at their base on held guides; \
-             this scenario takes the general path (`cargo xtask validate --scenario {}`)",
-            sc.path.display(),
-            sc.path.display()
-        );
-        if !args.is_empty() {
-            bail!("{why}");
-        }
-        progress(format_args!("skipped {why}"));
-    }
-    if kept.is_empty() {
-        bail!("`cargo xtask {command}`: no scenario left to run");
-    }
-    Ok(kept)
+/// [`load`], then the check `validate` runs before writing anything on every general-path
+/// scenario (legs of any kind, guides moving): every sample through every leg's loop closure,
+/// a leg out of its stroke, reach or non-singular range being an error naming the file, the
+/// leg, the field and the sample ([`pkm_harness::validate::check_general_poses`]).
+pub fn load_checked(args: &[String], limits: &Limits) -> Result<Vec<Scenario>> {
+    let sc = load(args, limits)?;
+    pkm_harness::validate::check_general_poses(&sc)?;
+    Ok(sc)
 }
 
 /// Refuses two scenarios of one name.

@@ -22,18 +22,24 @@ pub struct Args {
 pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
     let resolved = output::check_file(&a.out)?;
     let _lock = output::Lock::acquire(&resolved)?;
-    let sc = common::load_fast(&a.scenarios, limits, "energy")?;
+    let sc = common::load_checked(&a.scenarios, limits)?;
     let cells: usize = sc.iter().map(|s| sweep::cells(s).len()).sum();
     common::progress(format_args!("energy: sweeping {cells} cells…"));
     let t0 = std::time::Instant::now();
-    let res = sweep::run(&sc)?;
+    let res = pkm_harness::validate::sweep_any(&sc)?;
     let secs = t0.elapsed().as_secs_f64();
     let samples: usize = res.iter().map(|r| r.totals.samples).sum();
     if let Some(dir) = resolved.parent() {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
     }
     tables::write_atomic(&a.out, &tables::energy_csv(&res)?)?;
-    print_table(&res);
+    let slider = sc.iter().any(|s| {
+        s.mechanism
+            .legs
+            .iter()
+            .any(|l| l.actuator_joint_type() == Some(pkm_harness::mechanism::Joint::Prismatic))
+    });
+    print_table(&res, slider);
     say!(
         "{} cells, {samples} samples in {secs:.2} s ({:.2e} samples/s on {} threads); wrote {}",
         res.len(),
@@ -45,15 +51,21 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
 }
 
 /// The sweep as a table on stdout: one line per (scenario, φ, δ), the total energy under every
-/// accounting (J) and the peak actuator torque (N·m).
-fn print_table(res: &[sweep::CellResult]) {
+/// accounting (J) and the peak actuator effort (N·m; N for an actuated slider, `slider`: when a
+/// scenario has one).
+fn print_table(res: &[sweep::CellResult], slider: bool) {
     use pkm_harness::energy::Accounting;
     use pkm_harness::report::markdown::num;
     let mut head = format!("{:<14} {:>8} {:>8}", "scenario", "φ (°)", "δ (m)");
     for acc in Accounting::ALL {
         head += &format!(" {:>18}", format!("{} (J)", acc.name()));
     }
-    head += &format!(" {:>16}", "peak τ (N·m)");
+    let peak = if slider {
+        "peak τ (N·m) or f (N)"
+    } else {
+        "peak τ (N·m)"
+    };
+    head += &format!(" {peak:>16}");
     say!("{head}");
     for r in res {
         let t = &r.totals;

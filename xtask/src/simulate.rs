@@ -26,7 +26,7 @@ pub struct Args {
 /// simulation that diverges is a failed check (exit 1), as in `validate`.
 pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
     let out = OutputDir::claim(&a.out)?;
-    let sc = common::load_fast(&a.scenarios, limits, "simulate")?;
+    let sc = common::load_checked(&a.scenarios, limits)?;
     let mut ok = true;
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     for s in &sc {

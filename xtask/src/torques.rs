@@ -4,7 +4,7 @@ use crate::common::{self, Outcome};
 use anyhow::Result;
 use pkm_harness::scenario::Limits;
 use pkm_harness::scenario::{output, Scenario};
-use pkm_harness::tables;
+use pkm_harness::{agreement, report, tables};
 use std::path::PathBuf;
 
 /// Arguments of `torques`.
@@ -16,7 +16,9 @@ pub struct Args {
     /// Input CSV with the columns x,y,phi,xd,yd,phid,xdd,ydd,phidd (m, rad, and rates).
     #[arg(long)]
     states: PathBuf,
-    /// Output CSV: the input columns, then theta_i, thetad_i, tau_i and f_guide_k (a regular
+    /// Output CSV: the input columns, then theta_i, thetad_i, tau_i and f_guide_k; for legs of
+    /// other kinds (the general path) each leg's actuated joint coordinate and rate and its
+    /// effort, tau_i_nm for a revolute or f_i_n for a slider, units in the headers (a regular
     /// file or a new path; checked and locked before any work).
     #[arg(long)]
     out: PathBuf,
@@ -28,15 +30,19 @@ pub fn run(a: Args, limits: &Limits) -> Result<Outcome> {
     let _lock = output::Lock::acquire(&resolved)?;
     let path = common::resolve_one("--scenario", &a.scenario)?;
     let sc = Scenario::from_file_with(&path, limits)?;
-    if sc.needs_general_path() {
-        anyhow::bail!(
-            "{}: `cargo xtask torques` solves RRR legs actuated at their base on held guides; \
-             this scenario takes the general path",
-            path.display()
-        );
-    }
     let st = tables::read_states(&a.states)?;
-    let csv = tables::torques_csv(&sc.mechanism, &st, &a.states.display().to_string())?;
+    let input = a.states.display().to_string();
+    let csv = if sc.needs_general_path() {
+        // Legs of any kind on the general path; the states carry no time, so a guide that moves
+        // along a profile is held at its start offset.
+        if sc.guide_motions.iter().any(|g| g.name() != "fixed") {
+            say!("note: the states carry no time: every guide is held at its start offset");
+        }
+        let efforts = agreement::analytic::state_efforts(&sc.mechanism, &st, &input)?;
+        report::kinds::state_efforts_csv(&sc.mechanism, &st, &efforts)?
+    } else {
+        tables::torques_csv(&sc.mechanism, &st, &input)?
+    };
     tables::write_atomic(&a.out, &csv)?;
     say!("{} states → {}", st.len(), a.out.display());
     Ok(Outcome::Passed)

@@ -5,10 +5,12 @@
 use super::Check;
 use nalgebra::Vector3;
 use pkm_model::data::Data;
-use pkm_model::energy::Accounting;
+use pkm_model::energy::{Accounting, Energies};
 use pkm_model::error::Error;
 use pkm_model::kinematics;
+use pkm_model::mechanism::Mechanism;
 use pkm_model::sweep::{Cell, CellResult};
+use pkm_model::trajectory::Trajectory;
 use pkm_model::{dynamics, lagrange};
 use pkm_scenario::Scenario;
 
@@ -450,4 +452,87 @@ pub fn general_checks(
         )),
     }
     out
+}
+
+/// The energies (J, every accounting) of one of `sc`'s mechanisms along a trajectory on the
+/// general path ([`pkm_model::chain::trajectory_energy`]), its guides following the scenario's
+/// δ(t) over that trajectory's duration (fixed guides at the mechanism's own offsets): what the
+/// optimum search minimises for a general-path scenario
+/// ([`pkm_model::optimum::search_with`]).
+pub fn general_energies(
+    sc: &Scenario,
+) -> impl Fn(&Mechanism, &Trajectory) -> Result<Energies, Error> + Sync + '_ {
+    move |model, traj| {
+        let profiles =
+            pkm_scenario::kinds::guide_profiles(model, &sc.guide_motions, traj.duration(), None)?;
+        pkm_model::chain::trajectory_energy(model, traj, &profiles, &mut Data::new(model))
+            .map(|t| t.energy)
+    }
+}
+
+/// The general path's inverse dynamics at one platform state, every guide held at its offset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateEfforts {
+    /// Per leg: its actuated joint's coordinate (rad for an R, m for a P).
+    pub q: Vec<f64>,
+    /// Per leg: its actuated joint's rate (rad/s or m/s).
+    pub qd: Vec<f64>,
+    /// Per leg: its actuator's effort (N·m for an R, N for a P; 0 on a passive leg).
+    pub effort: Vec<f64>,
+    /// Per guide, in leg order: the force holding it (N).
+    pub guide_force: Vec<f64>,
+}
+
+/// [`pkm_model::chain::inverse_dynamics`] of `model` (guides held) at each of `states`, read
+/// from `input`. Errors name the input file and line: an unreachable, out-of-stroke or singular
+/// state, or one whose results are not finite.
+pub fn state_efforts(
+    model: &Mechanism,
+    states: &[pkm_model::kinematics::Motion],
+    input: &str,
+) -> Result<Vec<StateEfforts>, Error> {
+    let mut data = Data::new(model);
+    let held: Vec<_> = model
+        .guide_offsets()
+        .iter()
+        .map(|&d| pkm_model::chain::GuideMotion::held(d))
+        .collect();
+    let guided: Vec<usize> = model.guided_legs().collect();
+    let at_line = |row: usize, reason: String| Error::Input {
+        file: input.to_string(),
+        line: row as u64 + 2,
+        reason,
+    };
+    let mut out = Vec::with_capacity(states.len());
+    for (row, m) in states.iter().enumerate() {
+        pkm_model::chain::inverse_dynamics(model, &mut data, m, &held)
+            .map_err(|e| at_line(row, e.to_string()))?;
+        let joint = |i: usize| model.legs[i].actuated_joint;
+        let e = StateEfforts {
+            q: (0..model.n_legs())
+                .map(|i| data.chain[i].pose.q[joint(i)])
+                .collect(),
+            qd: (0..model.n_legs())
+                .map(|i| data.chain[i].qd[joint(i)])
+                .collect(),
+            effort: data.tau.clone(),
+            guide_force: guided.iter().map(|&i| data.guide_force[i]).collect(),
+        };
+        let all =
+            e.q.iter()
+                .chain(&e.qd)
+                .chain(&e.effort)
+                .chain(&e.guide_force);
+        if let Some(v) = all.copied().find(|v| !v.is_finite()) {
+            return Err(at_line(
+                row,
+                format!(
+                    "the inverse dynamics gives a non-finite value ({v}): the state is out of \
+                     the model's numeric range"
+                ),
+            ));
+        }
+        out.push(e);
+    }
+    Ok(out)
 }

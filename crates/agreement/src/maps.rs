@@ -5,10 +5,13 @@
 //! it does not compute them.
 
 use pkm_engines::collision::PhiInterval;
+use pkm_model::chain::{self, GuideMotion, GuideProfile};
 use pkm_model::data::Data;
 use pkm_model::energy::{self, Accounting};
-use pkm_model::error::Error;
+use pkm_model::error::{At, Error};
+use pkm_model::mechanism::Mechanism;
 use pkm_model::sweep::CellResult;
+use pkm_model::trajectory::{Sample, Trajectory};
 use pkm_scenario::{Scenario, TrajectorySpec};
 
 /// Orientations of the per-sample energy maps (degrees), as in the paper's Fig. 7–8.
@@ -140,7 +143,9 @@ fn extent(spec: &TrajectorySpec) -> Extent {
 
 /// Runs the analytic model along the scenario's path at `(φ, δ)` and bins eq. (16)'s power per
 /// sample under `accounting`, and sums its per-sample energy per raster line: the data of one
-/// energy map and one energy-against-y profile.
+/// energy map and one energy-against-y profile. A scenario on the general path
+/// ([`Scenario::needs_general_path`]) is run on it, its guides following their δ(t)
+/// ([`general_samples`]); the others on the fast path.
 pub fn map_run(
     scenario: &Scenario,
     phi: f64,
@@ -149,52 +154,114 @@ pub fn map_run(
 ) -> Result<MapRun, Error> {
     let model = scenario.mechanism_at(delta)?;
     let traj = scenario.trajectory.with_phi(phi).build()?;
-    let mut data = Data::new(&model);
     let ex = extent(&scenario.trajectory);
-    let (nx, ny) = (ex.nx, ex.ny);
-    let mut sum = vec![0.0; nx * ny];
-    let mut count = vec![0usize; nx * ny];
-    let mut lines = ex.raster.map(|(_, _, n)| vec![0.0; n]).unwrap_or_default();
-    let bin = |v: f64, (a, b): (f64, f64), n: usize| {
-        (((v - a) / (b - a) * n as f64).floor().max(0.0) as usize).min(n - 1)
-    };
-    energy::for_each_sample(&model, &traj, &mut data, |s, d| {
-        // P(n) (W) and E(n) = P(n)·Δt (J).
-        let p = energy::powers(energy::actuator_powers(&model, d))[accounting.index()];
-        let (x, y) = (s.motion.pos.x, s.motion.pos.y);
-        let k = bin(y, ex.y, ny) * nx + bin(x, ex.x, nx);
-        sum[k] += p;
-        count[k] += 1;
-        // Even segments of a raster are its horizontal lines.
-        if ex.raster.is_some() && s.segment % 2 == 0 && s.segment / 2 < lines.len() {
-            lines[s.segment / 2] += p * traj.dt;
+    let mut bins = Bins::new(&ex);
+    if scenario.needs_general_path() {
+        let profiles = scenario.guide_profiles(traj.duration(), delta)?;
+        general_samples(&model, &traj, &profiles, |s, powers| {
+            let p = energy::powers(powers.iter().copied())[accounting.index()];
+            bins.add(&ex, s, p, traj.dt);
+        })?;
+    } else {
+        let mut data = Data::new(&model);
+        energy::for_each_sample(&model, &traj, &mut data, |s, d| {
+            // P(n) (W) and E(n) = P(n)·Δt (J).
+            let p = energy::powers(energy::actuator_powers(&model, d))[accounting.index()];
+            bins.add(&ex, s, p, traj.dt);
+        })?;
+    }
+    Ok(bins.finish(&ex, phi, delta))
+}
+
+/// Every sample of `traj` on the general path ([`chain::inverse_dynamics`]) with guide `k`
+/// following `profiles[k]`, handed to `visit` with the actuator powers (W) in
+/// [`chain::actuator_powers`]' order. Errors carry the sample index and time.
+pub fn general_samples(
+    model: &Mechanism,
+    traj: &Trajectory,
+    profiles: &[GuideProfile],
+    mut visit: impl FnMut(&Sample, &[f64]),
+) -> Result<(), Error> {
+    let mut data = Data::new(model);
+    let mut motions = vec![GuideMotion::default(); profiles.len()];
+    for s in traj.samples() {
+        for (m, p) in motions.iter_mut().zip(profiles) {
+            *m = p.eval(s.time);
         }
-    })?;
-    let values = sum
-        .iter()
-        .zip(&count)
-        .map(|(s, &c)| (c > 0).then(|| s / c as f64))
-        .collect();
-    let lines = match ex.raster {
-        Some((y0, step, _)) => lines
+        let at = At {
+            index: s.index,
+            time: s.time,
+        };
+        chain::inverse_dynamics(model, &mut data, &s.motion, &motions).map_err(|e| e.at(at))?;
+        let powers = chain::actuator_powers(model, &data, &motions).map_err(|e| e.at(at))?;
+        visit(&s, &powers);
+    }
+    Ok(())
+}
+
+/// The sums a map and its raster lines are made of, filled sample by sample.
+struct Bins {
+    /// Σ P(n) per bin (W).
+    sum: Vec<f64>,
+    /// Samples per bin.
+    count: Vec<usize>,
+    /// Σ E(n) per raster line (J).
+    lines: Vec<f64>,
+}
+
+impl Bins {
+    fn new(ex: &Extent) -> Self {
+        Bins {
+            sum: vec![0.0; ex.nx * ex.ny],
+            count: vec![0; ex.nx * ex.ny],
+            lines: ex.raster.map(|(_, _, n)| vec![0.0; n]).unwrap_or_default(),
+        }
+    }
+
+    /// One sample of power `p` (W) lasting `dt` (s).
+    fn add(&mut self, ex: &Extent, s: &Sample, p: f64, dt: f64) {
+        let bin = |v: f64, (a, b): (f64, f64), n: usize| {
+            (((v - a) / (b - a) * n as f64).floor().max(0.0) as usize).min(n - 1)
+        };
+        let (x, y) = (s.motion.pos.x, s.motion.pos.y);
+        let k = bin(y, ex.y, ex.ny) * ex.nx + bin(x, ex.x, ex.nx);
+        self.sum[k] += p;
+        self.count[k] += 1;
+        // Even segments of a raster are its horizontal lines.
+        if ex.raster.is_some() && s.segment % 2 == 0 && s.segment / 2 < self.lines.len() {
+            self.lines[s.segment / 2] += p * dt;
+        }
+    }
+
+    fn finish(self, ex: &Extent, phi: f64, delta: Option<f64>) -> MapRun {
+        let values = self
+            .sum
             .iter()
-            .enumerate()
-            .map(|(k, &e)| (y0 + k as f64 * step, e))
-            .collect(),
-        None => Vec::new(),
-    };
-    Ok(MapRun {
-        phi,
-        delta,
-        grid: HeatGrid {
-            x: ex.x,
-            y: ex.y,
-            nx,
-            ny,
-            values,
-        },
-        lines,
-    })
+            .zip(&self.count)
+            .map(|(s, &c)| (c > 0).then(|| s / c as f64))
+            .collect();
+        let lines = match ex.raster {
+            Some((y0, step, _)) => self
+                .lines
+                .iter()
+                .enumerate()
+                .map(|(k, &e)| (y0 + k as f64 * step, e))
+                .collect(),
+            None => Vec::new(),
+        };
+        MapRun {
+            phi,
+            delta,
+            grid: HeatGrid {
+                x: ex.x,
+                y: ex.y,
+                nx: ex.nx,
+                ny: ex.ny,
+                values,
+            },
+            lines,
+        }
+    }
 }
 
 /// The map `a − b` bin by bin (a bin empty in either is empty); `None` when the two grids do

@@ -14,10 +14,11 @@
 //! by a caller's predicate on `(φ, δ)` (the hook for the collision-free range).
 
 use crate::data::Data;
-use crate::energy::Accounting;
+use crate::energy::{Accounting, Energies};
 use crate::error::Error;
+use crate::mechanism::Mechanism;
 use crate::sweep::Study;
-use crate::trajectory::TrajectorySpec;
+use crate::trajectory::{Trajectory, TrajectorySpec};
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::brent::BrentOpt;
 use argmin::solver::neldermead::NelderMead;
@@ -30,6 +31,17 @@ pub const COARSE_LINES: usize = 10;
 /// A predicate on `(φ [rad], δ [m])`: whether the pose range is admissible beyond reachability
 /// and singularity (e.g. collision-free). [`always`] admits everything.
 pub type Admissible<'a> = &'a (dyn Fn(f64, Option<f64>) -> bool + Sync);
+
+/// The energies (J, every accounting) of a mechanism along a trajectory: [`batch_energies`]
+/// (the batch kernel, guides held), or the general path with the guides following a
+/// scenario's δ(t) (the caller's, through [`search_with`]).
+pub type EnergyFn<'a> = &'a (dyn Fn(&Mechanism, &Trajectory) -> Result<Energies, Error> + Sync);
+
+/// The energies of `model` along `traj` by the batch kernel, every guide held
+/// ([`crate::batch::trajectory_energies`]).
+pub fn batch_energies(model: &Mechanism, traj: &Trajectory) -> Result<Energies, Error> {
+    crate::batch::trajectory_energies(model, traj, &mut Data::new(model))
+}
 
 /// The predicate that admits every `(φ, δ)`.
 pub fn always(_phi: f64, _delta: Option<f64>) -> bool {
@@ -151,13 +163,31 @@ pub fn energy_at(
     phi: f64,
     delta: Option<f64>,
 ) -> Option<f64> {
+    energy_at_with(
+        scenario,
+        spec,
+        accounting,
+        admissible,
+        &batch_energies,
+        (phi, delta),
+    )
+}
+
+/// [`energy_at`] with the energies computed by `energy`.
+fn energy_at_with(
+    scenario: &dyn Study,
+    spec: &TrajectorySpec,
+    accounting: Accounting,
+    admissible: Admissible,
+    energy: EnergyFn,
+    (phi, delta): (f64, Option<f64>),
+) -> Option<f64> {
     if !admissible(phi, delta) {
         return None;
     }
     let model = scenario.mechanism_at(delta).ok()?;
     let traj = spec.with_phi(phi).build().ok()?;
-    let mut data = Data::new(&model);
-    let e = crate::batch::trajectory_energies(&model, &traj, &mut data).ok()?[accounting.index()];
+    let e = energy(&model, &traj).ok()?[accounting.index()];
     e.is_finite().then_some(e)
 }
 
@@ -166,6 +196,7 @@ struct Objective<'a> {
     spec: &'a TrajectorySpec,
     accounting: Accounting,
     admissible: Admissible<'a>,
+    energy: EnergyFn<'a>,
     space: &'a SearchSpace,
     /// Cost of an infeasible or out-of-box point (finite, above every feasible grid value).
     penalty: f64,
@@ -185,13 +216,13 @@ impl Objective<'_> {
             return self.penalty;
         }
         self.evaluations.fetch_add(1, Ordering::Relaxed);
-        energy_at(
+        energy_at_with(
             self.scenario,
             self.spec,
             self.accounting,
             self.admissible,
-            phi,
-            delta,
+            self.energy,
+            (phi, delta),
         )
         .unwrap_or(self.penalty)
     }
@@ -241,6 +272,26 @@ pub fn search(
     settings: &Settings,
     admissible: Admissible,
 ) -> Result<Optimum, Error> {
+    search_with(
+        scenario,
+        accounting,
+        space,
+        settings,
+        admissible,
+        &batch_energies,
+    )
+}
+
+/// [`search`] with every energy computed by `energy` (e.g. the general path with the guides
+/// following the scenario's δ(t)).
+pub fn search_with(
+    scenario: &dyn Study,
+    accounting: Accounting,
+    space: &SearchSpace,
+    settings: &Settings,
+    admissible: Admissible,
+    energy: EnergyFn,
+) -> Result<Optimum, Error> {
     let (spec, search_step) = if settings.coarse {
         coarse_trajectory(scenario.trajectory())
     } else {
@@ -249,7 +300,7 @@ pub fn search(
     let points = grid_points(space, settings);
     let values: Vec<Option<f64>> = points
         .par_iter()
-        .map(|&(p, d)| energy_at(scenario, &spec, accounting, admissible, p, d))
+        .map(|&pd| energy_at_with(scenario, &spec, accounting, admissible, energy, pd))
         .collect();
     let feasible = values.iter().filter(|v| v.is_some()).count();
     let (best_k, best_e) = lowest(&values).ok_or_else(|| {
@@ -267,6 +318,7 @@ pub fn search(
         spec: &spec,
         accounting,
         admissible,
+        energy,
         space,
         penalty: 10.0 * worst.max(1e-300) + 1.0,
         evaluations: &evaluations,
@@ -283,7 +335,13 @@ pub fn search(
         (phi_b, delta_b, best_e)
     };
     let energy_full = if settings.coarse {
-        full_path_energy(scenario, accounting, admissible, space, (phi, delta))?
+        full_path_energy(
+            scenario,
+            accounting,
+            (admissible, energy),
+            space,
+            (phi, delta),
+        )?
     } else {
         e
     };
@@ -310,17 +368,17 @@ pub fn search(
 fn full_path_energy(
     scenario: &dyn Study,
     accounting: Accounting,
-    admissible: Admissible,
+    (admissible, energy): (Admissible, EnergyFn),
     space: &SearchSpace,
     (phi, delta): (f64, Option<f64>),
 ) -> Result<f64, Error> {
-    energy_at(
+    energy_at_with(
         scenario,
         scenario.trajectory(),
         accounting,
         admissible,
-        phi,
-        delta,
+        energy,
+        (phi, delta),
     )
     .ok_or_else(|| {
         Error::Invalid(format!(

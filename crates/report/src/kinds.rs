@@ -215,3 +215,66 @@ pub fn general_scenario_section(
     }
     Ok(sec)
 }
+
+/// The torques table of a mechanism on the general path: the input state's columns, then per
+/// leg its actuated joint's coordinate and rate and its actuator's effort (an R's in rad, rad/s
+/// and N·m, a P's in m, m/s and N), then every guide's holding force (N); units in the headers.
+pub fn state_efforts_csv(
+    model: &pkm_model::mechanism::Mechanism,
+    states: &[pkm_model::kinematics::Motion],
+    efforts: &[pkm_agreement::analytic::StateEfforts],
+) -> Result<Vec<u8>, Error> {
+    let mut header: Vec<String> = [
+        "x_m",
+        "y_m",
+        "phi_rad",
+        "xd_m_per_s",
+        "yd_m_per_s",
+        "phid_rad_per_s",
+        "xdd_m_per_s2",
+        "ydd_m_per_s2",
+        "phidd_rad_per_s2",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let slider: Vec<bool> = model
+        .legs
+        .iter()
+        .map(|l| l.actuator_joint_type() == Some(Joint::Prismatic))
+        .collect();
+    let cols = [("q", "rad", "m"), ("qd", "rad_per_s", "m_per_s")];
+    for (name, r, p) in cols {
+        header.extend(
+            slider
+                .iter()
+                .enumerate()
+                .map(|(i, &s)| format!("{name}_act_{}_{}", i + 1, if s { p } else { r })),
+        );
+    }
+    header.extend(slider.iter().enumerate().map(|(i, &s)| {
+        if s {
+            format!("f_{}_n", i + 1)
+        } else {
+            format!("tau_{}_nm", i + 1)
+        }
+    }));
+    header.extend((1..=model.n_guides()).map(|k| format!("f_guide_{k}_n")));
+    let rows: Vec<Vec<String>> = states
+        .iter()
+        .zip(efforts)
+        .map(|(m, e)| {
+            m.pos
+                .iter()
+                .chain(m.vel.iter())
+                .chain(m.acc.iter())
+                .chain(&e.q)
+                .chain(&e.qd)
+                .chain(&e.effort)
+                .chain(&e.guide_force)
+                .map(|v| tables::fmt(*v))
+                .collect()
+        })
+        .collect();
+    tables::csv_table(&header, &rows)
+}
