@@ -1,5 +1,6 @@
-//! `cargo xtask validate` on scenarios with legs of other kinds: each bad input exits 2 with one
-//! `error:` line naming the file, the leg and the field, and writes no output folder.
+//! The command line on scenarios with legs of other kinds: each bad input exits 2 with one
+//! `error:` line naming the file, the leg and the field, and writes no output; every command
+//! (`energy`, `simulate`, `collisions`, `torques`) runs a 3PRR and writes its files.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -83,4 +84,145 @@ fn bad_kind_input_exits_2_with_one_line_and_no_output_folder() {
         checked += 1;
     }
     assert_eq!(checked, cases.len());
+}
+
+/// The rows of a CSV file: its header and its records, split on commas (the files here hold
+/// numbers and plain names only).
+fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).expect("read csv");
+    let mut lines = text.lines().map(|l| {
+        l.split(',')
+            .map(str::to_string)
+            .collect::<Vec<String>>()
+    });
+    let header = lines.next().expect("a header");
+    (header, lines.collect())
+}
+
+#[test]
+fn every_command_runs_a_3prr_and_writes_its_files() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path();
+    let s = |p: &Path| p.to_str().expect("utf-8").to_string();
+    // Two states: one at rest without gravity (every force is zero: nothing moves, nothing
+    // weighs), one moving.
+    let states = dir.join("states.csv");
+    std::fs::write(
+        &states,
+        "x,y,phi,xd,yd,phid,xdd,ydd,phidd\n0,0,0,0,0,0,0,0,0\n0.05,0.02,0.1,0,0.1,0,0,1,0.5\n",
+    )
+    .expect("write states");
+    let (energy, sim, col, torques) = (
+        dir.join("energy.csv"),
+        dir.join("sim"),
+        dir.join("col"),
+        dir.join("torques.csv"),
+    );
+    let runs: [Vec<String>; 4] = [
+        vec!["energy".into(), "--out".into(), s(&energy)],
+        vec!["simulate".into(), "--out".into(), s(&sim)],
+        vec!["collisions".into(), "--out".into(), s(&col)],
+        vec![
+            "torques".into(),
+            "--states".into(),
+            s(&states),
+            "--out".into(),
+            s(&torques),
+        ],
+    ];
+    for args in &runs {
+        let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+        a.extend(["--scenario", "3prr"]);
+        let o = xtask(&a);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}: {}",
+            args[0],
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    // The sweep: one row per cell of the scenario's sweep, every energy finite and positive
+    // under the absolute accounting.
+    let (head, rows) = csv_rows(&energy);
+    let abs = head
+        .iter()
+        .position(|h| h == "energy_absolute_j")
+        .expect("absolute energy column");
+    assert_eq!(rows.len(), 7, "the 3prr sweep has 7 orientations");
+    for r in &rows {
+        let e: f64 = r[abs].parse().expect("a number");
+        assert!(e.is_finite() && e > 0.0, "absolute energy {e}");
+    }
+    assert!(sim.join("3prr_series.csv").is_file());
+    assert!(col.join("3prr.csv").is_file());
+    // The torques table names slider forces in N and positions in m; at rest without gravity
+    // every force is zero, and each carriage sits inside its stroke [0, 0.65] m.
+    let (head, rows) = csv_rows(&torques);
+    for i in 1..=3 {
+        for h in [format!("f_{i}_n"), format!("q_act_{i}_m")] {
+            assert!(head.contains(&h), "`{h}` missing from {head:?}");
+        }
+    }
+    assert!(head.iter().all(|h| !h.starts_with("tau_")), "{head:?}");
+    let col_of = |name: &str| head.iter().position(|h| h == name).expect("column");
+    assert_eq!(rows.len(), 2);
+    let mut checked = 0;
+    for i in 1..=3 {
+        let f: f64 = rows[0][col_of(&format!("f_{i}_n"))].parse().expect("number");
+        assert!(f.abs() < 1e-12, "force {f} N at rest");
+        for r in &rows {
+            let q: f64 = r[col_of(&format!("q_act_{i}_m"))].parse().expect("number");
+            assert!((0.0..=0.65).contains(&q), "carriage {i} at {q} m");
+            checked += 1;
+        }
+        let f: f64 = rows[1][col_of(&format!("f_{i}_n"))].parse().expect("number");
+        assert!(f.is_finite() && f.abs() > 1e-6, "a moving platform needs a force: {f} N");
+    }
+    assert_eq!(checked, 6);
+}
+
+#[test]
+fn a_3prr_out_of_its_stroke_exits_2_from_every_command_and_writes_nothing() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path();
+    let bad = dir.join("leaves.toml");
+    let text = bundled("3prr").replacen("stroke = [0.0, 0.65]", "stroke = [0.0, 0.3]", 1);
+    std::fs::write(&bad, text).expect("write");
+    let states = dir.join("states.csv");
+    std::fs::write(&states, "x,y,phi,xd,yd,phid,xdd,ydd,phidd\n0,0,0,0,0,0,0,0,0\n")
+        .expect("write states");
+    let s = |p: &Path| p.to_str().expect("utf-8").to_string();
+    let outs = [
+        ("energy", dir.join("energy.csv")),
+        ("simulate", dir.join("sim")),
+        ("collisions", dir.join("col")),
+        ("torques", dir.join("torques.csv")),
+    ];
+    let mut checked = 0;
+    for (cmd, out) in &outs {
+        let mut a = vec![
+            cmd.to_string(),
+            "--scenario".into(),
+            s(&bad),
+            "--out".into(),
+            s(out),
+        ];
+        if *cmd == "torques" {
+            a.extend(["--states".into(), s(&states)]);
+        }
+        let o = xtask(&a.iter().map(String::as_str).collect::<Vec<_>>());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{cmd}: {err}");
+        assert!(
+            err.starts_with("error: ")
+                && err.contains("leaves.toml")
+                && err.contains("slider.stroke"),
+            "{cmd}: {err}"
+        );
+        assert!(!out.exists(), "{cmd}: {} was written", out.display());
+        checked += 1;
+    }
+    assert_eq!(checked, outs.len());
 }
