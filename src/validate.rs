@@ -310,7 +310,7 @@ pub fn validate_suite(
     let general_optima = std::mem::take(&mut general_run.optima);
     progress.begin("report", 1);
     let general_rows = general_optimum_rows(&general, &general_run, general_optima);
-    let results = (scored, maps, optima);
+    let results = (scored, (maps, optima));
     let mut report = assemble(suite, full, &settings, &raw, results, &paper, general_rows)?;
     let at = suite.scenarios.len().min(report.sections.len());
     let general = general_sections(&general, &general_poses, general_run)?;
@@ -333,7 +333,7 @@ pub fn validate_suite(
 }
 
 /// The check `validate` runs on general-path scenarios before anything is written
-/// ([`general_poses`]): every sample of every cell of every scenario of `scenarios` on the
+/// (`general_poses`): every sample of every cell of every scenario of `scenarios` on the
 /// general path through every leg's loop closure. Errors name the file, the leg, the field and
 /// the sample; a scenario on the fast path is not visited.
 pub fn check_general_poses(scenarios: &[Scenario]) -> Result<(), Error> {
@@ -1013,11 +1013,7 @@ fn assemble(
     full: bool,
     settings: &Settings,
     raw: &Raw,
-    (scored, maps, optima): (
-        Scored,
-        Vec<Vec<Result<MapRun, Error>>>,
-        Vec<Vec<Result<Optimum, Error>>>,
-    ),
+    (scored, (maps, optima)): (Scored, MapsAndOptima),
     paper: &Paper,
     general_rows: Vec<OptimumRow>,
 ) -> Result<Report, Error> {

@@ -90,11 +90,9 @@ fn bad_kind_input_exits_2_with_one_line_and_no_output_folder() {
 /// numbers and plain names only).
 fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).expect("read csv");
-    let mut lines = text.lines().map(|l| {
-        l.split(',')
-            .map(str::to_string)
-            .collect::<Vec<String>>()
-    });
+    let mut lines = text
+        .lines()
+        .map(|l| l.split(',').map(str::to_string).collect::<Vec<String>>());
     let header = lines.next().expect("a header");
     (header, lines.collect())
 }
@@ -169,15 +167,22 @@ fn every_command_runs_a_3prr_and_writes_its_files() {
     assert_eq!(rows.len(), 2);
     let mut checked = 0;
     for i in 1..=3 {
-        let f: f64 = rows[0][col_of(&format!("f_{i}_n"))].parse().expect("number");
+        let f: f64 = rows[0][col_of(&format!("f_{i}_n"))]
+            .parse()
+            .expect("number");
         assert!(f.abs() < 1e-12, "force {f} N at rest");
         for r in &rows {
             let q: f64 = r[col_of(&format!("q_act_{i}_m"))].parse().expect("number");
             assert!((0.0..=0.65).contains(&q), "carriage {i} at {q} m");
             checked += 1;
         }
-        let f: f64 = rows[1][col_of(&format!("f_{i}_n"))].parse().expect("number");
-        assert!(f.is_finite() && f.abs() > 1e-6, "a moving platform needs a force: {f} N");
+        let f: f64 = rows[1][col_of(&format!("f_{i}_n"))]
+            .parse()
+            .expect("number");
+        assert!(
+            f.is_finite() && f.abs() > 1e-6,
+            "a moving platform needs a force: {f} N"
+        );
     }
     assert_eq!(checked, 6);
 }
@@ -190,8 +195,11 @@ fn a_3prr_out_of_its_stroke_exits_2_from_every_command_and_writes_nothing() {
     let text = bundled("3prr").replacen("stroke = [0.0, 0.65]", "stroke = [0.0, 0.3]", 1);
     std::fs::write(&bad, text).expect("write");
     let states = dir.join("states.csv");
-    std::fs::write(&states, "x,y,phi,xd,yd,phid,xdd,ydd,phidd\n0,0,0,0,0,0,0,0,0\n")
-        .expect("write states");
+    std::fs::write(
+        &states,
+        "x,y,phi,xd,yd,phid,xdd,ydd,phidd\n0,0,0,0,0,0,0,0,0\n",
+    )
+    .expect("write states");
     let s = |p: &Path| p.to_str().expect("utf-8").to_string();
     let outs = [
         ("energy", dir.join("energy.csv")),
