@@ -322,7 +322,9 @@ pub fn series_csv(report: &SimulationReport) -> Result<Vec<u8>, Error> {
         header.push(format!("f_guide_analytic_{}", i + 1));
         header.push(format!("f_guide_measured_{}", i + 1));
     }
-    for i in 1..=n {
+    // θ per leg, θ̇ per actuator (effort slot): more of them when a leg has several actuators.
+    let n_legs = report.motion.steps.first().map_or(n, |s| s.theta.len());
+    for i in 1..=n_legs {
         header.push(format!("theta_{i}"));
     }
     for i in 1..=n {

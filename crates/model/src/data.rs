@@ -90,14 +90,16 @@ pub struct Data {
     /// Per-leg state.
     pub legs: Vec<LegState>,
     /// Each leg's actuator effort: the torque of its base revolute (N·m) on the fast path, of its
-    /// actuated joint on the general path (N·m for a revolute, N for a prismatic); zero for
-    /// unactuated legs.
+    /// (first) actuated joint on the general path (N·m for a revolute, N for a prismatic); zero
+    /// for unactuated legs. A leg with several actuated joints has its further actuators'
+    /// efforts after the `n` legs' ([`Mechanism::actuators`] gives every slot's leg and joint).
     pub tau: Vec<f64>,
     /// Force each leg's guide must hold along its direction (N); zero for legs without a guide.
     pub guide_force: Vec<f64>,
     /// Generalised platform force `Jᵀτ` the actuators must supply (N, N, N·m), eq. (13).
     pub wrench: Vector3<f64>,
-    /// Inverse actuator weights `1/w_i` for the weighted minimum-norm torque split.
+    /// Inverse actuator weights `1/w_i` for the weighted minimum-norm torque split, one per
+    /// slot of [`Data::tau`].
     pub inv_weights: Vec<f64>,
     /// Scaled `ÃᵀÃ` over the actuated legs (parallel-singularity measure).
     pub ata: Matrix3<f64>,
@@ -127,18 +129,23 @@ pub struct ChainLeg {
     pub qd: [f64; 3],
     /// Joint accelerations `q̈` (rad/s² or m/s²).
     pub qdd: [f64; 3],
+    /// Each joint's rate per unit platform rate with the guide held, `q̇_j = rows[j]·(ẋ, ẏ, φ̇)`
+    /// (rad or m per m, m, rad): an actuated joint's row is its column of the actuation map,
+    /// `Σ τ_a rows_a = ` [`Data::wrench`].
+    pub rows: [Vector3<f64>; 3],
 }
 
 impl Data {
     /// A workspace sized for `model`, with unit actuator weights and default thresholds.
     pub fn new(model: &Mechanism) -> Self {
         let n = model.n_legs();
+        let slots = model.n_effort_slots();
         Data {
             legs: vec![LegState::default(); n],
-            tau: vec![0.0; n],
+            tau: vec![0.0; slots],
             guide_force: vec![0.0; n],
             wrench: Vector3::zeros(),
-            inv_weights: vec![1.0; n],
+            inv_weights: vec![1.0; slots],
             ata: Matrix3::zeros(),
             parallel_measure: 1.0,
             leg_measure: 1.0,
@@ -173,16 +180,18 @@ impl Data {
     #[inline]
     pub(crate) fn check_sizes(&self, model: &Mechanism) -> Result<(), Error> {
         let n = model.n_legs();
+        let slots = model.n_effort_slots();
         let sizes = [
-            ("legs", self.legs.len()),
-            ("tau", self.tau.len()),
-            ("guide_force", self.guide_force.len()),
-            ("inv_weights", self.inv_weights.len()),
+            ("legs", self.legs.len(), n),
+            ("tau", self.tau.len(), slots),
+            ("guide_force", self.guide_force.len(), n),
+            ("inv_weights", self.inv_weights.len(), slots),
         ];
-        if let Some((field, len)) = sizes.iter().find(|(_, len)| *len != n) {
+        if let Some((field, len, want)) = sizes.iter().find(|(_, len, want)| len != want) {
             return Err(Error::Invalid(format!(
-                "workspace field `{field}` has {len} entries but mechanism `{}` has {n} legs: \
-                 the workspace was made for another mechanism (use `Data::new`)",
+                "workspace field `{field}` has {len} entries but mechanism `{}` needs {want} \
+                 ({n} legs, {slots} effort slots): the workspace was made for another mechanism \
+                 (use `Data::new`)",
                 model.name
             )));
         }

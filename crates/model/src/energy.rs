@@ -75,7 +75,9 @@ pub fn powers(actuator_powers: impl IntoIterator<Item = f64>) -> Energies {
 
 /// Actuator powers at the last inverse-dynamics sample: `τ_i θ̇_i` for each actuated base
 /// revolute (on the general path, [`crate::chain`], each actuated joint's effort times its rate
-/// `q̇_a`), then `f_k v_k` for each actuated guide (`v_k = 0`: guides are held fixed).
+/// `q̇_a`, the further actuators of a leg with several after the legs', as
+/// [`crate::mechanism::Mechanism::actuators`] orders them), then `f_k v_k` for each actuated
+/// guide (`v_k = 0`: guides are held fixed).
 pub fn actuator_powers<'a>(model: &'a Mechanism, data: &'a Data) -> impl Iterator<Item = f64> + 'a {
     let general = !model.is_base_actuated_rrr();
     let rotary = model
@@ -99,7 +101,9 @@ pub fn actuator_powers<'a>(model: &'a Mechanism, data: &'a Data) -> impl Iterato
         .filter(|(l, _)| l.guide.as_ref().is_some_and(|g| g.actuated))
         // A fixed guide does not move: f·v = 0 (the paper neglects holding it, too).
         .map(|(_, &f)| f * 0.0);
-    rotary.chain(linear)
+    rotary
+        .chain(crate::chain::extra_powers(model, data))
+        .chain(linear)
 }
 
 /// Runs the inverse dynamics at every sample of `traj` and hands each sample and the filled

@@ -216,8 +216,14 @@ pub struct Leg {
     /// The prismatic joint's direction and stroke: `Some` exactly when `kind` has a P.
     pub slider: Option<Slider>,
     /// Which joint (0-based, from the base) carries the actuator when [`Leg::actuated`]; `0`,
-    /// the base joint, unless built with [`Leg::actuated_joint`].
+    /// the base joint, unless built with [`Leg::actuated_joint`]. With several actuators
+    /// ([`Leg::actuated_joints`]) the first of them, the one whose effort is
+    /// [`crate::data::Data::tau`]`[i]`.
     pub actuated_joint: usize,
+    /// The leg's further actuated joints after [`Leg::actuated_joint`] (0-based, ascending),
+    /// empty for a leg with one actuator; only counted when [`Leg::actuated`]. Their efforts
+    /// follow the legs' in [`crate::data::Data::tau`] (see [`Mechanism::actuators`]).
+    pub extra_actuated: Vec<usize>,
 }
 
 impl Leg {
@@ -237,6 +243,7 @@ impl Leg {
             kind: LegKind::Rrr,
             slider: None,
             actuated_joint: 0,
+            extra_actuated: Vec::new(),
         }
     }
 
@@ -248,17 +255,67 @@ impl Leg {
         self
     }
 
-    /// The leg with its actuator on joint `joint` (0-based from the base).
+    /// The leg with its actuator on joint `joint` (0-based from the base) only.
     #[must_use]
     pub fn actuated_joint(mut self, joint: usize) -> Self {
         self.actuated_joint = joint;
+        self.extra_actuated.clear();
         self
     }
 
-    /// Whether this is an RRR leg actuated at its base revolute: the paper's leg, which the
-    /// fast paths ([`crate::kinematics`], [`crate::dynamics`], [`crate::batch`]) handle.
+    /// The leg with an actuator on each of `joints` (0-based from the base, in any order; the
+    /// mechanism refuses an index above 2 or a joint named twice). An empty set makes the leg
+    /// passive.
+    #[must_use]
+    pub fn actuated_joints(mut self, joints: &[usize]) -> Self {
+        let mut sorted = joints.to_vec();
+        sorted.sort_unstable();
+        match sorted.split_first() {
+            Some((&first, rest)) => {
+                self.actuated = true;
+                self.actuated_joint = first;
+                self.extra_actuated = rest.to_vec();
+            }
+            None => {
+                self.actuated = false;
+                self.actuated_joint = 0;
+                self.extra_actuated.clear();
+            }
+        }
+        self
+    }
+
+    /// The actuated joints (0-based, ascending): empty for a passive leg, else
+    /// [`Leg::actuated_joint`] then [`Leg::extra_actuated`].
+    pub fn actuated_joint_set(&self) -> impl Iterator<Item = usize> + '_ {
+        let first = self.actuated.then_some(self.actuated_joint);
+        let rest = self
+            .extra_actuated
+            .iter()
+            .copied()
+            .filter(|_| self.actuated);
+        first.into_iter().chain(rest)
+    }
+
+    /// Number of actuators on the leg's joints (0 to 3; its guide's is not counted).
+    pub fn n_actuators(&self) -> usize {
+        if self.actuated {
+            1 + self.extra_actuated.len()
+        } else {
+            0
+        }
+    }
+
+    /// Whether this is an RRR leg actuated at its base revolute alone: the paper's leg, which
+    /// the fast paths ([`crate::kinematics`], [`crate::dynamics`], [`crate::batch`]) handle.
     pub fn is_base_actuated_rrr(&self) -> bool {
-        self.kind == LegKind::Rrr && (!self.actuated || self.actuated_joint == 0)
+        self.kind == LegKind::Rrr
+            && (!self.actuated || (self.actuated_joint == 0 && self.extra_actuated.is_empty()))
+    }
+
+    /// The type of joint `joint` (0-based) of the leg, `None` beyond the third.
+    pub fn joint_type(&self, joint: usize) -> Option<Joint> {
+        self.kind.joints().get(joint).copied()
     }
 
     /// The type of the actuated joint, `None` for a passive leg.
@@ -317,7 +374,8 @@ pub struct Platform {
 pub struct Mechanism {
     /// Human-readable name (the scenario's `name`).
     pub name: String,
-    /// The legs, in order; actuator `i` is leg `i`'s actuated joint.
+    /// The legs, in order; actuator `i` is leg `i`'s (first) actuated joint, further actuators
+    /// follow (see [`Mechanism::actuators`]).
     pub legs: Vec<Leg>,
     /// The moving platform.
     pub platform: Platform,
@@ -372,20 +430,46 @@ fn check_chain(p: &str, leg: &Leg) -> Result<(), Error> {
         (Some(sl), Some(_)) => check_slider(p, leg.kind, sl)?,
         (None, None) => {}
     }
-    if leg.actuated_joint > 2 {
-        return Err(Error::model(
-            format!("{p}.actuated_joint"),
-            format!(
-                "must be 0, 1 or 2 (a leg has three joints), got {}",
-                leg.actuated_joint
-            ),
-        ));
-    }
+    check_actuated_joints(p, leg)?;
     if leg.guide.is_some() && leg.kind != LegKind::Rrr {
         return Err(Error::model(
             format!("{p}.guide"),
             format!("a guide sits under an RRR leg's base revolute, not under a {kind} leg"),
         ));
+    }
+    Ok(())
+}
+
+/// Checks a leg's actuated joints: each one of the three (0, 1, 2), none named twice, the
+/// further ones after the first in ascending order.
+fn check_actuated_joints(p: &str, leg: &Leg) -> Result<(), Error> {
+    let all = std::iter::once(leg.actuated_joint).chain(leg.extra_actuated.iter().copied());
+    for j in all {
+        if j > 2 {
+            return Err(Error::model(
+                format!("{p}.actuated_joint"),
+                format!("must be 0, 1 or 2 (a leg has three joints), got {j}"),
+            ));
+        }
+    }
+    let mut previous = leg.actuated_joint;
+    for &j in &leg.extra_actuated {
+        if j == previous {
+            return Err(Error::model(
+                format!("{p}.actuated_joint"),
+                format!("joint {j} is actuated twice: each joint carries at most one actuator"),
+            ));
+        }
+        if j < previous {
+            return Err(Error::model(
+                format!("{p}.actuated_joint"),
+                format!(
+                    "the further actuated joints must follow the first in ascending order, got \
+                     {j} after {previous} (build them with `Leg::actuated_joints`)"
+                ),
+            ));
+        }
+        previous = j;
     }
     Ok(())
 }
@@ -416,8 +500,9 @@ fn check_slider(p: &str, kind: LegKind, sl: &Slider) -> Result<(), Error> {
 
 impl Mechanism {
     /// Builds a mechanism after checking it: at least two legs, positive lengths, masses and
-    /// inertias, finite geometry, unit guide directions, and at least three actuated base
-    /// revolutes (a planar platform has three degrees of freedom).
+    /// inertias, finite geometry, unit guide directions, each leg's actuated joints among its
+    /// three and none twice, and at least three joint actuators in all (a planar platform has
+    /// three degrees of freedom).
     pub fn new(
         name: impl Into<String>,
         legs: Vec<Leg>,
@@ -463,7 +548,7 @@ impl Mechanism {
             }
             check_chain(&p, leg)?;
         }
-        let actuated = self.legs.iter().filter(|l| l.actuated).count();
+        let actuated = self.n_actuators();
         if actuated < 3 {
             return Err(Error::model(
                 "legs[].actuated",
@@ -492,7 +577,46 @@ impl Mechanism {
         self.legs.len()
     }
 
-    /// Indices of the legs whose base revolute is actuated.
+    /// Number of joint actuators over every leg (guides' not counted); at least 3.
+    pub fn n_actuators(&self) -> usize {
+        self.legs.iter().map(Leg::n_actuators).sum()
+    }
+
+    /// Length of [`crate::data::Data::tau`]: one slot per leg (its first actuated joint's
+    /// effort, zero for a passive leg) and one per further actuator.
+    pub fn n_effort_slots(&self) -> usize {
+        self.legs.len()
+            + self
+                .legs
+                .iter()
+                .map(|l| l.n_actuators().saturating_sub(1))
+                .sum::<usize>()
+    }
+
+    /// Every joint actuator as `(slot, leg, joint)` in slot order: `slot` its index in
+    /// [`crate::data::Data::tau`] and [`crate::data::Data::inv_weights`], `joint` 0-based from
+    /// the leg's base. Leg `i`'s first actuated joint has slot `i`; the further actuators
+    /// follow the `n` legs in leg-then-joint order (slots `n, n+1, …`). Passive legs have none.
+    pub fn actuators(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        let n = self.legs.len();
+        let firsts = self
+            .legs
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.actuated)
+            .map(|(i, l)| (i, i, l.actuated_joint));
+        let extras = self
+            .legs
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.actuated)
+            .flat_map(|(i, l)| l.extra_actuated.iter().map(move |&j| (i, j)))
+            .enumerate()
+            .map(move |(k, (i, j))| (n + k, i, j));
+        firsts.chain(extras)
+    }
+
+    /// Indices of the legs with an actuator (on their base revolute on the fast path).
     pub fn actuated_legs(&self) -> impl Iterator<Item = usize> + '_ {
         self.legs
             .iter()

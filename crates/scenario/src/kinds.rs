@@ -9,6 +9,9 @@
 //!   block).
 //! - `actuated_joint`: which joint carries the leg's actuator, counted from 1 at the base
 //!   (default 1, the base joint); only on an actuated leg.
+//! - `actuated_joints = [1, 2]`: instead of `actuated_joint`, a leg with an actuator on each
+//!   listed joint (1-based, each once); the further actuators' efforts follow the legs' (see
+//!   [`Mechanism::actuators`]).
 //! - `[legs.slider]`: `direction = [x, y]` (PRR: in the base frame; RRP: in the platform
 //!   frame; refused for RPR, whose slide runs along the leg; a non-unit direction is
 //!   normalised, a zero or non-finite one refused) and `stroke = [min, max]` (m, min < max;
@@ -108,6 +111,57 @@ pub(crate) fn parse_actuated_joint(
             format!("must be 1, 2 or 3 (joints counted from the base), got {j}"),
         )),
     }
+}
+
+/// The actuated joints of leg `p` (0-based, ascending): `actuated_joints = [1, 2]` (1-based,
+/// each joint once) or `actuated_joint = 2` (one joint; default the base joint), never both.
+pub(crate) fn parse_actuated_joints(
+    p: &str,
+    actuated: bool,
+    joint: Option<i64>,
+    joints: Option<&[i64]>,
+) -> Result<Vec<usize>, FieldError> {
+    let Some(list) = joints else {
+        return parse_actuated_joint(p, actuated, joint).map(|j| vec![j]);
+    };
+    let field = format!("{p}.actuated_joints");
+    if joint.is_some() {
+        return Err(field_err(
+            field,
+            "give either actuated_joint (one joint) or actuated_joints (a list), not both",
+        ));
+    }
+    if !actuated {
+        return Err(field_err(
+            field,
+            "names the actuated joints of an actuated leg: this leg has actuated = false",
+        ));
+    }
+    if list.is_empty() {
+        return Err(field_err(
+            field,
+            "lists no joint: name at least one (1, 2 or 3), or set actuated = false",
+        ));
+    }
+    let mut out = Vec::with_capacity(list.len());
+    for &j in list {
+        if !(1..=3).contains(&j) {
+            return Err(field_err(
+                field,
+                format!("each entry must be 1, 2 or 3 (joints counted from the base), got {j}"),
+            ));
+        }
+        let j0 = (j - 1) as usize;
+        if out.contains(&j0) {
+            return Err(field_err(
+                field,
+                format!("joint {j} is listed twice: each joint carries at most one actuator"),
+            ));
+        }
+        out.push(j0);
+    }
+    out.sort_unstable();
+    Ok(out)
 }
 
 /// `[legs.slider]` of leg `p` of kind `kind`: the direction normalised, the stroke ordered.

@@ -101,6 +101,8 @@ struct FileLeg {
     #[serde(default)]
     actuated_joint: Option<i64>,
     #[serde(default)]
+    actuated_joints: Option<Vec<i64>>,
+    #[serde(default)]
     slider: Option<kinds::FileSlider>,
 }
 
@@ -658,7 +660,12 @@ fn build_leg(
 ) -> Result<(Leg, Option<GuideMotionSpec>), FieldError> {
     let p = format!("legs[{i}]");
     let kind = kinds::parse_kind(&p, l.joints.as_deref())?;
-    let actuated_joint = kinds::parse_actuated_joint(&p, l.actuated, l.actuated_joint)?;
+    let actuated_joints = kinds::parse_actuated_joints(
+        &p,
+        l.actuated,
+        l.actuated_joint,
+        l.actuated_joints.as_deref(),
+    )?;
     let slider = kinds::parse_slider(&p, kind, l.slider.as_ref())?;
     let branch = Branch::from_sign(l.branch).ok_or_else(|| {
         field_err(
@@ -706,8 +713,12 @@ fn build_leg(
         .branch(branch)
         .actuated(l.actuated)
         .guide(guide)
-        .kind(kind, slider)
-        .actuated_joint(actuated_joint);
+        .kind(kind, slider);
+    let leg = if l.actuated {
+        leg.actuated_joints(&actuated_joints)
+    } else {
+        leg.actuated_joint(0)
+    };
     Ok((leg, motion))
 }
 

@@ -1,5 +1,10 @@
 //! Driving the general rig (`chain_rig`: bodies and joints from `chain::leg_pose`) along a trajectory: mechanisms with legs of
-//! any kind, actuated at any joint, and guides held or moving along δ(t).
+//! any kind, actuated at any subset of their joints, and guides held or moving along δ(t).
+//!
+//! Every actuator series (efforts, rates, the actuation) is indexed by the effort slot of
+//! [`pkm_model::data::Data::tau`] ([`Mechanism::actuators`]: leg `i`'s first actuated joint
+//! at slot `i`, a leg's further actuators after the legs'); the guide series and the body
+//! angles by leg.
 //!
 //! The conventions are [`super::drive`]'s: before the step `t_n → t_{n+1}` every position
 //! motor is aimed at its joint's coordinate at the (corrected) target pose of `t_{n+1}`, every
@@ -9,12 +14,17 @@
 //! its force, less the slider's own inertia force `m_s δ̈` (the analytic model has no slider),
 //! is [`super::Step::guide_measured`].
 //!
-//! The analytic reference: joint coordinates and rates from [`pkm_model::chain::leg_pose`]
-//! (rates by directional central differences), efforts and guide forces from
-//! [`pkm_model::chain::inverse_dynamics`] or given ([`super::RunBuilder::torques`]), the
-//! analytic platform wrench `Σ J_a,i τ_i` (`J_a,i = ∂q_a,i/∂(x, y, φ)` of leg `i`'s actuated
-//! coordinate, by central differences), the kinetic energy of the legs' bodies and the
-//! platform (sliders excluded), and the actuator powers `τ_i q̇_a,i` and `f_k δ̇_k`.
+//! The analytic reference: motor targets from [`pkm_model::chain::leg_pose`], joint rates,
+//! efforts and guide forces from [`pkm_model::chain::inverse_dynamics`] (efforts may be
+//! given instead, [`super::RunBuilder::torques`]), the analytic platform wrench `Σ J_a τ_a`
+//! over the actuators (`J_a = ∂q_a/∂(x, y, φ)`, the model's row
+//! [`pkm_model::data::ChainLeg::rows`]), the kinetic energy of the legs' bodies and the
+//! platform (sliders excluded), and the actuator powers `τ_a q̇_a` and `f_k δ̇_k`.
+//!
+//! A redundantly actuated mechanism (more actuators than the platform's three degrees of
+//! freedom) runs the redundancy-split runs of [`super::drive`] on this rig too: the fed
+//! actuators get their analytic minimum-norm effort applied open-loop, the other three are
+//! position motors, whose measured efforts are then the split's remaining components.
 //!
 //! Measured rates of actuated joints are the mean of the two half-step coordinate differences
 //! around `t_n`, `(q_{n+1} − q_{n−1}) / 2dt` (for the first sample, the half-step rate the rig
@@ -26,7 +36,7 @@
 use super::build::{self, Actuation};
 use super::chain_rig::{self, ChainRig, ChainSetup, State};
 use super::colliders::Sensors;
-use super::drive::{self, diverged, read_vels, target_pose, RunBuilder};
+use super::drive::{diverged, read_vels, target_pose, RunBuilder};
 use super::measure::{self, Step};
 use super::{Run, RunKind};
 use crate::collision::Pair;
@@ -41,15 +51,16 @@ use pkm_scenario::SimulationSpec;
 
 /// The analytic reference at one sample of the general path.
 struct Sample {
-    /// Motor target of every leg's actuated joint (Rapier's coordinate; 0 for passive legs).
+    /// Motor target of every actuator's joint (Rapier's coordinate; 0 for a passive leg's
+    /// slot), by effort slot.
     target: Vec<f64>,
     /// Guide motor target δ of every leg (m; 0 without a guide).
     guide_target: Vec<f64>,
     tau: Vec<f64>,
     guide: Vec<f64>,
-    /// Rate of every leg's actuated joint (rad/s or m/s).
+    /// Rate of every actuator's joint (rad/s or m/s), by effort slot.
     rate: Vec<f64>,
-    /// Inverse-Jacobian row of every leg's actuated joint.
+    /// Inverse-Jacobian row of every actuator's joint, by effort slot.
     j_act: Vec<Vector3<f64>>,
     joint_b: Vec<Vector2<f64>>,
     wrench: Vector3<f64>,
@@ -90,8 +101,8 @@ fn per_guide(model: &Mechanism, g: &[GuideMotion]) -> Vec<GuideMotion> {
         .collect()
 }
 
-/// Every leg's motor target (its actuated joint's coordinate) at the target pose of motion
-/// `m` with guides `g`, and the guides' target offsets.
+/// Every actuator's motor target (its joint's coordinate, by effort slot) at the target pose
+/// of motion `m` with guides `g`, and the guides' target offsets.
 fn targets(
     plant: &Mechanism,
     m: &Motion,
@@ -103,38 +114,11 @@ fn targets(
     let c = if correct { dt * dt / 12.0 } else { 0.0 };
     let offsets: Vec<f64> = g.iter().map(|x| x.offset - c * x.accel).collect();
     let poses = chain_rig::leg_poses(plant, &p, &offsets)?;
-    let target = plant
-        .legs
-        .iter()
-        .zip(&poses)
-        .map(|(l, lp)| chain_rig::joint_coordinate(l, lp, p.z, l.actuated_joint))
-        .collect();
-    Ok((target, offsets))
-}
-
-/// The state, every leg's actuated-joint rate and its inverse-Jacobian row.
-type KinematicReference = (State, Vec<f64>, Vec<Vector3<f64>>);
-
-/// Positions, rates and actuated-joint Jacobian rows of the analytic model at motion `m`
-/// with guides `g`.
-fn kinematic_reference(
-    model: &Mechanism,
-    m: &Motion,
-    g: &[GuideMotion],
-) -> Result<KinematicReference, Error> {
-    let offsets: Vec<f64> = g.iter().map(|x| x.offset).collect();
-    let rates: Vec<f64> = g.iter().map(|x| x.rate).collect();
-    let s = State::new(model, &m.pos, &m.vel, &offsets, &rates)?;
-    let mut rate = vec![0.0; model.n_legs()];
-    let mut j_act = vec![Vector3::zeros(); model.n_legs()];
-    for (i, leg) in model.legs.iter().enumerate() {
-        if leg.actuated {
-            rate[i] = s.joint_rate(leg, i, leg.actuated_joint);
-            let base = chain_rig::base_at(leg, offsets[i]);
-            j_act[i] = crate::kinds::joint_jacobian(leg, i, &m.pos, base, leg.actuated_joint)?;
-        }
+    let mut target = vec![0.0; plant.n_effort_slots()];
+    for (slot, i, j) in plant.actuators() {
+        target[slot] = chain_rig::joint_coordinate(&plant.legs[i], &poses[i], p.z, j);
     }
-    Ok((s, rate, j_act))
+    Ok((target, offsets))
 }
 
 /// The analytic sample `m` at time `time` (index `at`): targets on `plant`, the rest on
@@ -151,9 +135,8 @@ fn analytic_sample(
     correct: bool,
 ) -> Result<Sample, Error> {
     let (target, guide_target) = targets(plant, m, &guides, dt, correct)?;
-    let (s, rate, j_act) = kinematic_reference(analytic, m, &guides)?;
-    // The model's general path fills the joint rates the energies need; given efforts (then no
-    // guide forces) replace its own.
+    // The model's general path fills the joint rates, the actuators' rows and the state the
+    // energies need; given efforts (then no guide forces) replace its own.
     let per = per_guide(analytic, &guides);
     chain::inverse_dynamics(analytic, data, m, &per)?;
     if let Some(t) = given {
@@ -161,17 +144,19 @@ fn analytic_sample(
         data.guide_force.fill(0.0);
     }
     let (tau, guide) = (data.tau.clone(), data.guide_force.clone());
+    let slots = analytic.n_effort_slots();
+    let (mut rate, mut j_act) = (vec![0.0; slots], vec![Vector3::zeros(); slots]);
     let mut wrench = Vector3::zeros();
-    for (i, leg) in analytic.legs.iter().enumerate() {
-        if leg.actuated {
-            wrench += j_act[i] * tau[i];
-        }
+    for (slot, i, j) in analytic.actuators() {
+        rate[slot] = data.chain[i].qd[j];
+        j_act[slot] = data.chain[i].rows[j];
+        wrench += j_act[slot] * tau[slot];
     }
     let power = energy::powers(chain::actuator_powers(analytic, data, &per)?);
     Ok(Sample {
         target,
         guide_target,
-        joint_b: s.poses.iter().map(|p| p.joint_b).collect(),
+        joint_b: data.chain.iter().map(|c| c.pose.joint_b).collect(),
         kinetic: chain::kinetic_energy(analytic, data, &m.vel, m.pos.z, &per)?,
         tau,
         guide,
@@ -199,11 +184,11 @@ fn check_given(model: &Mechanism, series: &[Vec<f64>], samples: usize) -> Result
     if let Some(k) = series
         .iter()
         .take(samples)
-        .position(|t| t.len() != model.n_legs() || t.iter().any(|x| !x.is_finite()))
+        .position(|t| t.len() != model.n_effort_slots() || t.iter().any(|x| !x.is_finite()))
     {
         return Err(Error::Invalid(format!(
-            "a given effort split at sample {k}: {} finite efforts needed",
-            model.n_legs()
+            "a given effort split at sample {k}: {} finite efforts needed (one per effort slot)",
+            model.n_effort_slots()
         )));
     }
     Ok(())
@@ -297,18 +282,10 @@ fn initial_rig(
         .map(|g| g.rate - g.accel * (0.5 * dt))
         .collect();
     let state = State::new(model, &p0, &vel, offsets, &rates)?;
-    let half_rates = model
-        .legs
-        .iter()
-        .enumerate()
-        .map(|(i, l)| {
-            if l.actuated {
-                state.joint_rate(l, i, l.actuated_joint)
-            } else {
-                0.0
-            }
-        })
-        .collect();
+    let mut half_rates = vec![0.0; model.n_effort_slots()];
+    for (slot, i, j) in model.actuators() {
+        half_rates[slot] = state.joint_rate(&model.legs[i], i, j);
+    }
     let pgs_iterations = match b.kind {
         RunKind::Split { .. } => spec.split_pgs_iterations,
         _ => spec.pgs_iterations,
@@ -342,9 +319,10 @@ struct Stepper<'a> {
     act: Vec<Actuation>,
     joints: Vec<String>,
     open_loop: bool,
-    /// Every leg's actuated joint type (`None`: passive).
-    actuated: Vec<Option<Joint>>,
-    /// Every leg's actuated coordinate at the current sample, and its half-step rate before it.
+    /// Every effort slot's actuator: its leg, joint and joint type (`None`: a passive leg's
+    /// slot).
+    actuated: Vec<Option<(usize, usize, Joint)>>,
+    /// Every actuator's coordinate at the current sample, and its half-step rate before it.
     coord: Vec<f64>,
     rate_before: Vec<f64>,
     /// Body indices counted in the kinetic energy (the sliders are not).
@@ -378,10 +356,10 @@ impl<'a> Stepper<'a> {
         for k in slider_idx.iter().flatten() {
             counted[*k] = false;
         }
-        let actuated: Vec<Option<Joint>> =
-            model.legs.iter().map(|l| l.actuator_joint_type()).collect();
-        let coord = (0..model.n_legs())
-            .map(|i| actuated[i].map_or(0.0, |j| cr.coordinate(i, model.legs[i].actuated_joint, j)))
+        let actuated = slot_actuators(model);
+        let coord = actuated
+            .iter()
+            .map(|a| a.map_or(0.0, |(i, j, joint)| cr.coordinate(i, j, joint)))
             .collect();
         let mut vel_before = vec![(0.0, 0.0, 0.0); cr.rig.bodies.len()];
         read_vels(&cr.rig, &mut vel_before);
@@ -460,13 +438,13 @@ impl<'a> Stepper<'a> {
     fn step(&mut self, a: &Sample, next: &Sample) {
         let k = self.spec.motor_stiffness;
         self.cr.reset_efforts();
-        for (i, act) in self.act.iter().enumerate() {
-            let (Some(joint), j) = (self.actuated[i], self.model.legs[i].actuated_joint) else {
+        for (slot, act) in self.act.iter().enumerate() {
+            let Some((i, j, joint)) = self.actuated[slot] else {
                 continue;
             };
             match act {
-                Actuation::Position => self.cr.set_target(i, j, joint, next.target[i], k),
-                Actuation::Torque => self.cr.apply_effort(i, j, joint, a.tau[i]),
+                Actuation::Position => self.cr.set_target(i, j, joint, next.target[slot], k),
+                Actuation::Torque => self.cr.apply_effort(i, j, joint, a.tau[slot]),
                 Actuation::Free => {}
             }
         }
@@ -479,32 +457,33 @@ impl<'a> Stepper<'a> {
 
     /// Efforts, guide forces and rates of the last step; a non-finite effort is a divergence.
     fn rates(&mut self, a: &Sample, time: f64) -> Result<Rates, Error> {
-        let n = self.act.len();
+        let (slots, n) = (self.act.len(), self.model.n_legs());
         let dt = self.dt;
         let mut r = Rates {
-            tau: vec![0.0; n],
+            tau: vec![0.0; slots],
             guide: vec![0.0; n],
-            rate: vec![0.0; n],
+            rate: vec![0.0; slots],
             guide_rate: vec![0.0; n],
         };
-        for i in 0..n {
-            if let Some(joint) = self.actuated[i] {
-                let j = self.model.legs[i].actuated_joint;
-                r.tau[i] = match self.act[i] {
+        for slot in 0..slots {
+            if let Some((i, j, joint)) = self.actuated[slot] {
+                r.tau[slot] = match self.act[slot] {
                     Actuation::Position => self.cr.motor_effort(i, j, joint, dt),
-                    Actuation::Torque => a.tau[i],
+                    Actuation::Torque => a.tau[slot],
                     Actuation::Free => 0.0,
                 };
                 let q = self.cr.coordinate(i, j, joint);
-                let after = chain_rig::coordinate_change(joint, self.coord[i], q) / dt;
-                r.rate[i] = 0.5 * (self.rate_before[i] + after);
-                self.coord[i] = q;
-                self.rate_before[i] = after;
+                let after = chain_rig::coordinate_change(joint, self.coord[slot], q) / dt;
+                r.rate[slot] = 0.5 * (self.rate_before[slot] + after);
+                self.coord[slot] = q;
+                self.rate_before[slot] = after;
             }
-            if !r.tau[i].is_finite() {
-                let q = format!("measured effort of actuator {}", i + 1);
-                return Err(diverged(self.scenario, time, q, r.tau[i], f64::INFINITY));
+            if !r.tau[slot].is_finite() {
+                let q = format!("measured effort of actuator {}", slot + 1);
+                return Err(diverged(self.scenario, time, q, r.tau[slot], f64::INFINITY));
             }
+        }
+        for i in 0..n {
             if let Some(si) = self.slider_idx[i] {
                 let u = self.cr.rig.legs[i].guide_dir;
                 let along = |x: (f64, f64, f64)| x.0 * u.x + x.1 * u.y;
@@ -535,20 +514,19 @@ impl<'a> Stepper<'a> {
         ke
     }
 
-    /// Measured powers and the platform wrench `Σ J_a,i τ_i` of the measured efforts.
+    /// Measured powers and the platform wrench `Σ J_a τ_a` of the measured efforts.
     fn power_and_wrench(&self, a: &Sample, r: &Rates) -> (energy::Energies, Vector3<f64>) {
         let legs = &self.model.legs;
-        let rotary = (0..legs.len())
-            .filter(|&i| legs[i].actuated)
-            .map(|i| r.tau[i] * r.rate[i]);
+        let present = |slot: &usize| self.actuated[*slot].is_some();
+        let rotary = (0..self.act.len())
+            .filter(present)
+            .map(|s| r.tau[s] * r.rate[s]);
         let linear = (0..legs.len())
             .filter(|&i| legs[i].guide.as_ref().is_some_and(|g| g.actuated))
             .map(|i| r.guide[i] * r.guide_rate[i]);
         let mut wm = Vector3::zeros();
-        for (i, leg) in legs.iter().enumerate() {
-            if leg.actuated {
-                wm += a.j_act[i] * r.tau[i];
-            }
+        for s in (0..self.act.len()).filter(present) {
+            wm += a.j_act[s] * r.tau[s];
         }
         (energy::powers(rotary.chain(linear)), wm)
     }
@@ -564,13 +542,13 @@ pub(super) fn simulate(b: RunBuilder<'_>) -> Result<Run, Error> {
     if let Some(series) = b.torques {
         check_given(b.models.analytic, series, samples)?;
     }
-    if !matches!(b.kind, RunKind::MotionDriven | RunKind::TorqueDriven) {
+    if matches!(b.kind, RunKind::Split { .. }) && b.guide_profiles.is_some() {
         return Err(Error::Invalid(format!(
-            "`{}`: redundancy-split runs are built for base-actuated RRR legs with held guides",
+            "`{}`: redundancy-split runs are built for held guides",
             model.name
         )));
     }
-    let act = drive::actuation(model, &b.kind);
+    let act = actuation(model, &b.kind)?;
     let mut data = Data::new(b.models.analytic);
     let reference = reference(&b, samples, &mut data)?;
     let (mut cr, half_rates) = initial_rig(&b, &act, &reference.samples[0])?;
@@ -638,6 +616,86 @@ pub(super) fn simulate(b: RunBuilder<'_>) -> Result<Run, Error> {
         summary,
         contacts,
     })
+}
+
+/// Every effort slot's actuator as `(leg, joint, joint type)`, `None` for a passive leg's slot.
+fn slot_actuators(model: &Mechanism) -> Vec<Option<(usize, usize, Joint)>> {
+    let mut out = vec![None; model.n_effort_slots()];
+    for (slot, i, j) in model.actuators() {
+        out[slot] = model.legs[i].joint_type(j).map(|t| (i, j, t));
+    }
+    out
+}
+
+/// The actuation of every effort slot for a run of kind `kind` ([`super::drive::actuation`]'s
+/// rule per actuator: a split run's `fed` are effort slots): `Free` for a passive leg's slot.
+/// A fed slot without an actuator is an error.
+pub fn actuation(model: &Mechanism, kind: &RunKind) -> Result<Vec<Actuation>, Error> {
+    let present = slot_actuators(model);
+    if let RunKind::Split { fed } = kind {
+        if let Some(s) = fed
+            .iter()
+            .find(|&&s| present.get(s).is_none_or(|a| a.is_none()))
+        {
+            return Err(Error::Invalid(format!(
+                "`{}`: a split run feeds effort slot {s}, which has no actuator",
+                model.name
+            )));
+        }
+    }
+    Ok(present
+        .iter()
+        .enumerate()
+        .map(|(slot, a)| match (a, kind) {
+            (None, _) => Actuation::Free,
+            (Some(_), RunKind::MotionDriven) => Actuation::Position,
+            (Some(_), RunKind::Split { fed }) if fed.contains(&slot) => Actuation::Torque,
+            (Some(_), RunKind::Split { .. }) => Actuation::Position,
+            (Some(_), RunKind::TorqueDriven) => Actuation::Torque,
+        })
+        .collect())
+}
+
+/// Smallest normalised parallel-singularity measure (as [`pkm_model::data::Data::parallel_measure`])
+/// of the actuators *not* in `fed` (effort slots) along the first `samples` samples of
+/// `traj`, guides held: the motors of a split run. A pose where the model's solve fails as
+/// singular counts as 0.
+pub fn split_conditioning(
+    model: &Mechanism,
+    traj: &pkm_model::trajectory::Trajectory,
+    samples: usize,
+    fed: &[usize],
+) -> Result<f64, Error> {
+    let mut data = Data::new(model);
+    data.thresholds.parallel = 0.0;
+    let inv_len = data.inv_length_scale;
+    let mut worst = f64::INFINITY;
+    let stride = (samples / 200).max(1);
+    for k in (0..samples.min(traj.n_samples())).step_by(stride) {
+        let s = traj.sample(k);
+        match pkm_model::dynamics::inverse_dynamics(model, &mut data, &s.motion) {
+            Ok(()) => {}
+            Err(Error::Singular { .. }) => return Ok(0.0),
+            Err(e) => return Err(e),
+        }
+        let mut ata = nalgebra::Matrix3::zeros();
+        for (_, i, j) in model.actuators().filter(|(s, _, _)| !fed.contains(s)) {
+            let row = data.chain[i].rows[j];
+            let f = row.x.hypot(row.y);
+            if f > 0.0 {
+                let a = Vector3::new(row.x, row.y, row.z * inv_len) / f;
+                ata += a * a.transpose();
+            }
+        }
+        let tr = ata.trace() / 3.0;
+        let measure = if tr > 0.0 {
+            (ata.determinant() / (tr * tr * tr)).max(0.0)
+        } else {
+            0.0
+        };
+        worst = worst.min(measure);
+    }
+    Ok(worst)
 }
 
 /// Whether a run of `model` takes the general path: a leg that is not a base-actuated RRR

@@ -150,11 +150,13 @@ pub(crate) struct ChainSetup<'a> {
     /// Every leg's guide offset δ (m) and rate (m/s); 0 without a guide.
     pub offsets: &'a [f64],
     pub rates: &'a [f64],
-    /// Every leg's motor target of its actuated joint (Rapier's coordinate).
+    /// Every actuator's motor target (Rapier's coordinate), by effort slot
+    /// ([`Mechanism::actuators`]).
     pub targets: &'a [f64],
     pub spec: &'a SimulationSpec,
     pub dt: f64,
     pub pgs_iterations: usize,
+    /// Every effort slot's actuation.
     pub actuation: &'a [Actuation],
 }
 
@@ -174,9 +176,15 @@ pub(crate) fn build(model: &Mechanism, setup: &ChainSetup) -> ChainRig {
         joints: Vec::with_capacity(model.n_legs()),
         slider_mass: vec![0.0; model.n_legs()],
     };
-    for i in 0..model.n_legs() {
-        let act = setup.actuation.get(i).copied().unwrap_or(Actuation::Free);
-        add_leg(&mut cr, model, setup, ground, i, act);
+    // Every leg's motor targets: joint j's when one of the leg's actuators is a position motor.
+    let mut motors = vec![[None; 3]; model.n_legs()];
+    for (slot, i, j) in model.actuators() {
+        if setup.actuation.get(slot) == Some(&Actuation::Position) {
+            motors[i][j] = setup.targets.get(slot).copied();
+        }
+    }
+    for (i, m) in motors.iter().enumerate() {
+        add_leg(&mut cr, model, setup, ground, i, m);
     }
     cr
 }
@@ -196,14 +204,15 @@ impl Placed {
     }
 }
 
-/// Leg `i`: its base (ground or guide slider), its two bodies and its three joints.
+/// Leg `i`: its base (ground or guide slider), its two bodies and its three joints, joint `j`
+/// with a position motor at `motors[j]` when given.
 fn add_leg(
     cr: &mut ChainRig,
     model: &Mechanism,
     setup: &ChainSetup,
     ground: RigidBodyHandle,
     i: usize,
-    act: Actuation,
+    motors: &[Option<f64>; 3],
 ) {
     let n = i + 1;
     let leg = &model.legs[i];
@@ -248,9 +257,7 @@ fn add_leg(
     let geom = joint_geometry(leg, lp);
     let mut handles = Vec::with_capacity(3);
     for (j, g) in geom.iter().enumerate() {
-        let motor =
-            (act == Actuation::Position && leg.actuated_joint == j).then(|| setup.targets[i]);
-        let h = add_joint(cr, (chain[j], chain[j + 1]), g, motor, setup.spec);
+        let h = add_joint(cr, (chain[j], chain[j + 1]), g, motors[j], setup.spec);
         let kind = if g.joint == Joint::Prismatic {
             'P'
         } else {

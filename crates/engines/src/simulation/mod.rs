@@ -42,8 +42,10 @@
 //! another joint), or a run given guide profiles δ(t) ([`RunBuilder::guide_profiles`]), runs on
 //! the general rig ([`chain_drive`]): bodies and joints from [`pkm_model::chain::leg_pose`],
 //! prismatic joints with position motors whose `−impulse/dt` is the slider force (N), reported
-//! in the same effort series as the torques; motion-driven and torque-driven runs (redundancy
-//! splits are refused). The paper's RRR rig above is unchanged.
+//! in the same effort series as the torques; a leg may have several actuated joints (the
+//! effort series then run over the effort slots of [`Mechanism::actuators`]); motion-driven,
+//! redundancy-split (guides held) and torque-driven runs. The paper's RRR rig above is
+//! unchanged.
 //!
 //! A run that diverges (a NaN, a joint gap or pose error beyond the bounds of
 //! [`SimulationSpec`]) stops with [`Error::Diverged`] naming the scenario, time and quantity.
@@ -76,10 +78,11 @@ use rayon::prelude::*;
 pub enum RunKind {
     /// Position motors on every actuated revolute.
     MotionDriven,
-    /// Position motors on every actuated revolute except `fed` (leg indices), which get their
-    /// analytic (minimum-norm) torque applied open-loop.
+    /// Position motors on every actuated revolute except `fed` (effort slots: leg indices for
+    /// legs with one actuator, see [`Mechanism::actuators`]), which get their analytic
+    /// (minimum-norm) torque applied open-loop.
     Split {
-        /// Legs fed their analytic torque.
+        /// Effort slots fed their analytic torque.
         fed: Vec<usize>,
     },
     /// Analytic torques applied open-loop on every actuated revolute.
@@ -212,10 +215,11 @@ pub fn samples_for(duration: f64, dt: f64) -> usize {
     (duration / dt).round() as usize + 1
 }
 
-/// The rotations of fed actuators for a mechanism with `n_a > 3` actuators (see the module
+/// The rotations of fed actuators (effort slots, [`Mechanism::actuators`]: the leg index for
+/// a leg's first actuator) for a mechanism with `n_a > 3` actuators (see the module
 /// documentation); empty otherwise.
 pub fn rotations(model: &Mechanism) -> Vec<Vec<usize>> {
-    let act: Vec<usize> = model.actuated_legs().collect();
+    let act: Vec<usize> = model.actuators().map(|(slot, _, _)| slot).collect();
     let na = act.len();
     if na <= 3 {
         return Vec::new();
@@ -233,6 +237,9 @@ fn split_conditioning(
     samples: usize,
     fed: &[usize],
 ) -> Result<f64, Error> {
+    if !model.is_base_actuated_rrr() {
+        return chain_drive::split_conditioning(model, traj, samples, fed);
+    }
     let mut m = model.clone();
     for &i in fed {
         m.legs[i].actuated = false;
@@ -248,6 +255,16 @@ fn split_conditioning(
         worst = worst.min(data.parallel_measure);
     }
     Ok(worst)
+}
+
+/// Per effort slot ([`Mechanism::actuators`]) whether its actuator is a prismatic joint's
+/// (its effort a force, N).
+fn force_actuators(model: &Mechanism) -> Vec<bool> {
+    let mut out = vec![false; model.n_effort_slots()];
+    for (slot, i, j) in model.actuators() {
+        out[slot] = model.legs[i].joint_type(j) == Some(Joint::Prismatic);
+    }
+    out
 }
 
 /// Runs everything the harness needs for one scenario: the motion-driven run, the
@@ -268,12 +285,16 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
     let n_open = samples_for(spec.open_loop_horizon, dt).min(n);
     let mut kinds = vec![(RunKind::MotionDriven, n)];
     let mut skipped = Vec::new();
-    if !model.is_base_actuated_rrr() && !rotations(model).is_empty() {
+    let moving_guide = scenario
+        .guide_motions
+        .iter()
+        .any(|g| *g != pkm_scenario::GuideMotionSpec::Fixed);
+    if moving_guide && !rotations(model).is_empty() {
         return Err(Error::Invalid(format!(
-            "scenario `{}`: redundancy-split runs are built for base-actuated RRR legs only, and \
-             this mechanism has {} actuators on legs of other kinds",
+            "scenario `{}`: redundancy-split runs are built for held guides, and this mechanism \
+             has {} actuators and a moving guide",
             scenario.name,
-            model.actuated_legs().count()
+            model.n_actuators()
         )));
     }
     for fed in rotations(model) {
@@ -328,12 +349,8 @@ pub fn validate_scenario(scenario: &Scenario) -> Result<SimulationReport, Error>
         scenario: scenario.name.clone(),
         spec: spec.clone(),
         dt,
-        n_actuated: model.actuated_legs().count(),
-        force_actuators: model
-            .legs
-            .iter()
-            .map(|l| l.actuator_joint_type() == Some(Joint::Prismatic))
-            .collect(),
+        n_actuated: model.n_actuators(),
+        force_actuators: force_actuators(model),
         motion,
         splits: runs,
         skipped_splits: skipped,

@@ -4,12 +4,13 @@
 //! The generalised coordinates are the platform pose `(x, y, φ)` and the offset δ_k of every
 //! guide. Every body's twist is linear in their rates ([`super::velocity`]); the power of the
 //! bodies' inertia-minus-gravity wrenches through them is `wᵀ(ẋ, ẏ, φ̇, δ̇)`. The actuators
-//! supply the same power: `Σ τ_i q̇_{a,i} + Σ f_k δ̇_k`, where the actuated joint's rate is
-//! `q̇_{a,i} = a_iᵀ(ẋ, ẏ, φ̇) + b_i δ̇_i`. Matching the `(x, y, φ)` components gives
-//! `Σ τ_i a_i = w_xyz`, solved with the weighted minimum norm under redundancy as
-//! [`crate::dynamics`] does; the δ_k component then gives the force along guide k,
-//! `f_k = w_δk − τ_i b_i`: the actuator force of a moving guide, the reaction a held guide
-//! supplies.
+//! supply the same power: `Σ τ_a q̇_a + Σ f_k δ̇_k` over every actuator `a` (a leg may have
+//! several, [`Mechanism::actuators`]), where an actuated joint's rate is
+//! `q̇_a = a_aᵀ(ẋ, ẏ, φ̇) + b_a δ̇_i` (`i` its leg). Matching the `(x, y, φ)` components gives
+//! `Σ τ_a a_a = w_xyz` (one column `a_a` of the actuation map per actuator), solved with the
+//! weighted minimum norm under redundancy as [`crate::dynamics`] does; the δ_k component then
+//! gives the force along guide k, `f_k = w_δk − Σ τ_a b_a` over its leg's actuators: the
+//! actuator force of a moving guide, the reaction a held guide supplies.
 
 use super::velocity::{leg_motion, platform_twist, point_acceleration, LegMotion, Twist};
 use super::{leg_pose_from, rotate, GuideMotion, LegPose};
@@ -93,10 +94,11 @@ struct LegShare {
     w_xyz: Vector3<f64>,
     /// Its bodies' generalised force on its guide's δ (N; zero without a guide).
     w_delta: f64,
-    /// `a_i`: the actuated joint's rate per unit platform rate, `q̇_a = a_i·(ẋ, ẏ, φ̇) + b_i δ̇`.
-    row: Vector3<f64>,
-    /// `b_i`: the actuated joint's rate per unit guide rate (zero without a guide).
-    guide_gain: f64,
+    /// `a_j` for each joint `j`: the joint's rate per unit platform rate,
+    /// `q̇_j = a_j·(ẋ, ẏ, φ̇) + b_j δ̇`; an actuated joint's is its column of the actuation map.
+    rows: [Vector3<f64>; 3],
+    /// `b_j`: each joint's rate per unit guide rate (zero without a guide).
+    guide_gains: [f64; 3],
 }
 
 /// The leg's bodies' wrenches mapped to the generalised coordinates: with joint-space forces
@@ -117,23 +119,24 @@ fn leg_share(
     let outboard = w[0] + w[1];
     let gen = Vector3::new(lm.joints[0].dot(&outboard), lm.joints[1].dot(&w[1]), 0.0);
     let h = lm.g_inv.transpose() * gen;
-    let zeta = lm.g_inv.row(leg.actuated_joint).transpose();
+    let zeta: [Vector3<f64>; 3] = std::array::from_fn(|j| lm.g_inv.row(j).transpose());
     LegShare {
         w_xyz: at_reference(&h, pos),
         w_delta: lm.guide.dot(&outboard) - (lm.g_inv * lm.guide).dot(&gen),
-        row: at_reference(&zeta, pos),
-        guide_gain: -zeta.dot(&lm.guide),
+        rows: zeta.map(|z| at_reference(&z, pos)),
+        guide_gains: zeta.map(|z| -z.dot(&lm.guide)),
     }
 }
 
 /// Inverse dynamics of one sample on the general path: every leg's pose, joint rates and
-/// accelerations into `data.chain`, each leg's actuator effort into `data.tau` (N·m for an
-/// actuated R, N for an actuated P; the weighted minimum-norm split under redundancy), each
-/// guide's force into `data.guide_force` (N), and the singularity measures. `guides` holds
+/// accelerations into `data.chain`, each actuator's effort into its slot of `data.tau` (N·m
+/// for an actuated R, N for an actuated P; see [`Mechanism::actuators`]; the weighted
+/// minimum-norm split under redundancy), each guide's force into `data.guide_force` (N), and
+/// the singularity measures. `guides` holds
 /// one [`GuideMotion`] per guide in leg order.
 ///
-/// Also fills, per leg, `data.legs[i]`'s `base`, `r`, `joint_b` and `j_theta` (the actuated
-/// joint's row `a_i`, so [`crate::dynamics::torque_null_space`] and
+/// Also fills, per leg, `data.legs[i]`'s `base`, `r`, `joint_b` and `j_theta` (the first
+/// actuated joint's row `a_i`, so [`crate::dynamics::torque_null_space`] and
 /// [`crate::dynamics::platform_wrench`] hold for any kind); its other fields are zeroed.
 ///
 /// Errors: [`Error::Unreachable`] or [`Error::Stroke`] naming the leg, [`Error::Singular`] for
@@ -180,12 +183,13 @@ fn legs_stage(
             pose,
             qd: lm.qd,
             qdd: lm.qdd,
+            rows: share.rows,
         };
         data.legs[i] = LegState {
             base: pose.base,
             r: pose.r,
             joint_b: pose.joint_b,
-            j_theta: share.row,
+            j_theta: share.rows[leg.actuated_joint.min(2)],
             ..LegState::default()
         };
         shares.push(share);
@@ -193,16 +197,17 @@ fn legs_stage(
     Ok(shares)
 }
 
-/// The parallel-singularity measure over the actuated legs: each actuated row `a_i` scaled to
+/// The parallel-singularity measure over the actuators: each actuator's row `a_j` scaled to
 /// a unit force (its φ entry divided by [`Mechanism::length_scale`]) into `ÃᵀÃ`, measured as
-/// [`crate::kinematics`] does by `det(ÃᵀÃ)/(tr(ÃᵀÃ)/3)³`; for an RRR leg the scaled row is
-/// eq. (11)'s row of `A`.
+/// [`crate::kinematics`] does by `det(ÃᵀÃ)/(tr(ÃᵀÃ)/3)³`; for an RRR leg actuated at its base
+/// the scaled row is eq. (11)'s row of `A`.
 fn parallel_measure(model: &Mechanism, shares: &[LegShare], inv_len: f64) -> (Matrix3<f64>, f64) {
     let mut ata = Matrix3::zeros();
-    for (leg, s) in model.legs.iter().zip(shares) {
-        let f = Vector2::new(s.row.x, s.row.y).norm();
-        if leg.actuated && f > 0.0 {
-            let a = Vector3::new(s.row.x, s.row.y, s.row.z * inv_len) / f;
+    for (_, i, j) in model.actuators() {
+        let row = shares[i].rows[j];
+        let f = Vector2::new(row.x, row.y).norm();
+        if f > 0.0 {
+            let a = Vector3::new(row.x, row.y, row.z * inv_len) / f;
             ata += a * a.transpose();
         }
     }
@@ -216,7 +221,8 @@ fn parallel_measure(model: &Mechanism, shares: &[LegShare], inv_len: f64) -> (Ma
 }
 
 /// [`inverse_dynamics`] for any [`Guides`]: the leg stage, the parallel measure, the
-/// weighted minimum-norm solve of `Σ τ_i a_i = w_xyz`, then each guide's force.
+/// weighted minimum-norm solve of `Σ τ_a a_a = w_xyz` over every actuator `a`, then each
+/// guide's force `f_k = w_δk − Σ τ_a b_a` over its leg's actuators.
 pub(crate) fn solve_guides(
     model: &Mechanism,
     data: &mut Data,
@@ -257,25 +263,24 @@ pub(crate) fn solve_guides(
         .fold(platform_force(model, m), |w, s| w + s.w_xyz);
     data.wrench = w;
     let mut gram = Sym3::default();
-    for ((leg, s), &iw) in model.legs.iter().zip(&shares).zip(&data.inv_weights) {
-        if leg.actuated {
-            gram.add_outer_weighted(&s.row, iw);
-        }
+    for (slot, i, j) in model.actuators() {
+        gram.add_outer_weighted(&shares[i].rows[j], data.inv_weights[slot]);
     }
     let y = crate::dynamics::solve_spd3(&gram, &w).ok_or(parallel)?;
-    let efforts = data.tau.iter_mut().zip(data.guide_force.iter_mut());
-    let inputs = model.legs.iter().zip(&shares).zip(&data.inv_weights);
-    for (((leg, s), &iw), (tau, force)) in inputs.zip(efforts) {
-        *tau = if leg.actuated {
-            iw * s.row.dot(&y)
-        } else {
-            0.0
-        };
-        *force = if leg.guide.is_some() {
-            s.w_delta - *tau * s.guide_gain
-        } else {
-            0.0
-        };
+    data.tau.fill(0.0);
+    for (slot, i, j) in model.actuators() {
+        data.tau[slot] = data.inv_weights[slot] * shares[i].rows[j].dot(&y);
+    }
+    for (f, s) in data.guide_force.iter_mut().zip(&shares) {
+        *f = s.w_delta;
+    }
+    for (slot, i, j) in model.actuators() {
+        data.guide_force[i] -= data.tau[slot] * shares[i].guide_gains[j];
+    }
+    for (f, leg) in data.guide_force.iter_mut().zip(&model.legs) {
+        if leg.guide.is_none() {
+            *f = 0.0;
+        }
     }
     Ok(())
 }

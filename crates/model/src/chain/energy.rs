@@ -1,6 +1,6 @@
 //! Energies and actuator power of legs of any kind (eq. 14–15 generalised), guides moving or
 //! held: the kinetic and potential energy of the stored chain state, the actuators' powers
-//! (an actuated joint's effort times its rate, an actuated guide's force times δ̇) and their
+//! (each actuated joint's effort times its rate, an actuated guide's force times δ̇) and their
 //! integral along a trajectory under every [`crate::energy::Accounting`].
 
 use super::dynamics::{solve_guides, Guides};
@@ -71,9 +71,10 @@ pub fn potential_energy(model: &Mechanism, data: &Data, pos: &Vector3<f64>) -> f
     pe - model.platform.mass * g.dot(&gp)
 }
 
-/// Each leg's actuator power (W) at the last [`super::inverse_dynamics`] sample: the actuated
-/// joint's effort times its rate, `τ_i q̇_{a,i}` (zero for a passive leg), and the power its
-/// guide's actuator supplies, `f_i δ̇_i` (zero without an actuated guide). `guides` as there.
+/// Each leg's actuator power (W) at the last [`super::inverse_dynamics`] sample: its first
+/// actuated joint's effort times its rate, `τ_i q̇_{a,i}` (zero for a passive leg), and the
+/// power its guide's actuator supplies, `f_i δ̇_i` (zero without an actuated guide). `guides`
+/// as there. The further actuators' powers are [`extra_powers`].
 pub(crate) fn leg_powers(
     model: &Mechanism,
     data: &Data,
@@ -98,9 +99,30 @@ pub(crate) fn leg_powers(
     }
 }
 
+/// The powers (W) of the further actuators of legs with several actuated joints (slots `n…`
+/// of [`Data::tau`], in slot order) at the last [`super::inverse_dynamics`] sample: each
+/// effort times its joint's rate, `τ_a q̇_a`. Empty when every leg has at most one actuator.
+pub fn extra_powers<'a>(model: &'a Mechanism, data: &'a Data) -> impl Iterator<Item = f64> + 'a {
+    let n = model.n_legs();
+    model
+        .actuators()
+        .filter(move |&(slot, _, _)| slot >= n)
+        .map(|(slot, i, j)| data.tau[slot] * data.chain[i].qd[j])
+}
+
+/// The further actuators' `(leg, power)` (W), as [`extra_powers`].
+fn extra_leg_powers(model: &Mechanism, data: &Data, out: &mut Vec<(usize, f64)>) {
+    out.clear();
+    let n = model.n_legs();
+    for (slot, i, j) in model.actuators().filter(|&(slot, _, _)| slot >= n) {
+        out.push((i, data.tau[slot] * data.chain[i].qd[j]));
+    }
+}
+
 /// The actuator powers (W) at the last [`super::inverse_dynamics`] sample, as
-/// [`crate::energy::actuator_powers`] orders them: every actuated joint in leg order, then
-/// every actuated guide.
+/// [`crate::energy::actuator_powers`] orders them: every leg's first actuated joint in leg
+/// order, the further actuated joints in slot order ([`Mechanism::actuators`]), then every
+/// actuated guide.
 pub fn actuator_powers(
     model: &Mechanism,
     data: &Data,
@@ -120,7 +142,10 @@ pub fn actuator_powers(
     let guides = guided
         .filter(|(l, _)| l.guide.as_ref().is_some_and(|g| g.actuated))
         .map(|(_, p)| p.1);
-    Ok(joints.chain(guides).collect())
+    Ok(joints
+        .chain(extra_powers(model, data))
+        .chain(guides)
+        .collect())
 }
 
 /// Checks one profile per guide, each spanning the trajectory's duration, and that a guide
@@ -185,6 +210,7 @@ pub fn trajectory_energy(
     };
     let mut motions = vec![GuideMotion::default(); guides.len()];
     let mut per_leg = Vec::with_capacity(n);
+    let mut extra = Vec::new();
     for s in traj.samples() {
         for (gm, p) in motions.iter_mut().zip(guides) {
             *gm = p.eval(s.time);
@@ -201,7 +227,8 @@ pub fn trajectory_energy(
             traj.dt
         };
         leg_powers(model, data, g, &mut per_leg);
-        accumulate(&mut t, data, &per_leg, w);
+        extra_leg_powers(model, data, &mut extra);
+        accumulate(&mut t, data, &per_leg, &extra, w);
         if s.index == 0 || s.index == last {
             let k = kinetic(model, data, &s.motion.vel, s.motion.pos.z, g);
             let u = potential_energy(model, data, &s.motion.pos);
@@ -215,10 +242,19 @@ pub fn trajectory_energy(
     Ok(t)
 }
 
-/// Adds one sample of weight `w` (s) to the totals: eq. (14)'s powers under every accounting,
-/// each leg's positive work and peaks, the smallest singularity measures.
-fn accumulate(t: &mut EnergyTotals, data: &Data, per_leg: &[(f64, f64)], w: f64) {
-    let p = powers(per_leg.iter().flat_map(|&(a, b)| [a, b]));
+/// Adds one sample of weight `w` (s) to the totals: eq. (14)'s powers under every accounting
+/// (each actuator's power counted on its own, the further ones in `extra` as `(leg, power)`),
+/// each leg's positive work (summed over its actuators) and peaks (of its first actuated
+/// joint's effort), the smallest singularity measures.
+fn accumulate(
+    t: &mut EnergyTotals,
+    data: &Data,
+    per_leg: &[(f64, f64)],
+    extra: &[(usize, f64)],
+    w: f64,
+) {
+    let more = extra.iter().map(|&(_, p)| p);
+    let p = powers(per_leg.iter().flat_map(|&(a, b)| [a, b]).chain(more));
     for (e, pk) in t.energy.iter_mut().zip(p) {
         *e += w * pk;
     }
@@ -226,6 +262,9 @@ fn accumulate(t: &mut EnergyTotals, data: &Data, per_leg: &[(f64, f64)], w: f64)
         t.positive_work[i] += w * (a.max(0.0) + b.max(0.0));
         t.peak_torque[i] = t.peak_torque[i].max(data.tau[i].abs());
         t.peak_guide_force[i] = t.peak_guide_force[i].max(data.guide_force[i].abs());
+    }
+    for &(i, p) in extra {
+        t.positive_work[i] += w * p.max(0.0);
     }
     t.min_leg_measure = t.min_leg_measure.min(data.leg_measure);
     t.min_parallel_measure = t.min_parallel_measure.min(data.parallel_measure);

@@ -21,7 +21,9 @@ pub mod position;
 pub mod velocity;
 
 pub use dynamics::inverse_dynamics;
-pub use energy::{actuator_powers, kinetic_energy, potential_energy, trajectory_energy};
+pub use energy::{
+    actuator_powers, extra_powers, kinetic_energy, potential_energy, trajectory_energy,
+};
 pub use guide::{GuideMotion, GuideProfile};
 pub use measures::conditioning;
 pub use position::{leg_forward, leg_pose, leg_pose_from, poses};

@@ -2,7 +2,8 @@
 //! null space of the joint constraints (which eliminates `λ`), solved for the actuator efforts
 //! `τ` with the weighted minimum norm, then for the multipliers `λ` (the joint reactions).
 //!
-//! `G` holds, for each actuated leg, the gradient `∂q_j/∂q` of its actuated joint's coordinate:
+//! `G` holds, for each actuator (a leg may have several, in the slot order of
+//! [`Mechanism::actuators`]), the gradient `∂q_j/∂q` of its joint's coordinate:
 //! the actuator's virtual power is `τ q̇_j = τ (∂q_j/∂q) q̇`, so its generalised force is
 //! `(∂q_j/∂q)ᵀ τ` (a torque pair on the joint's two bodies for an R, a force pair along the
 //! slide for a P).
@@ -35,25 +36,24 @@ pub(crate) fn inertial_forces(model: &Mechanism, qdd: &DVector<f64>) -> DVector<
     out
 }
 
-/// `G` (one row per actuated leg, in leg order): the gradient of the actuated joint's
-/// coordinate at `q`.
+/// `G` (one row per actuator, in slot order): the gradient of the actuated joint's coordinate
+/// at `q` — one driving row per actuator.
 pub(crate) fn actuator_gradients(
     model: &Mechanism,
     sys: &System,
     q: &DVector<f64>,
 ) -> DMatrix<f64> {
-    let act: Vec<usize> = model.actuated_legs().collect();
+    let act: Vec<(usize, usize, usize)> = model.actuators().collect();
     let mut g = DMatrix::zeros(act.len(), q.len());
-    for (r, &i) in act.iter().enumerate() {
-        let j = model.legs[i].actuated_joint;
+    for (r, &(_, i, j)) in act.iter().enumerate() {
         sys.coords[i][j].f.gradient_into(q, &mut g, r);
     }
     g
 }
 
-/// The actuator efforts (one per leg: N·m for an actuated R, N for an actuated P, zero for a
-/// passive leg) solving `Nᵀ Gᵀ τ = Nᵀ (M q̈ − Q_g)` with the least `Σ τ_i² / w_i`
-/// (`inv_weights[i] = 1 / w_i`).
+/// The actuator efforts (one per slot of [`crate::Data::tau`]: N·m for an actuated R, N for
+/// an actuated P, zero for a passive leg's slot) solving `Nᵀ Gᵀ τ = Nᵀ (M q̈ − Q_g)` with the
+/// least `Σ τ_a² / w_a` (`inv_weights[slot] = 1 / w_a`).
 pub(crate) fn weighted_efforts(
     model: &Mechanism,
     nsp: &DMatrix<f64>,
@@ -61,19 +61,19 @@ pub(crate) fn weighted_efforts(
     inertial: &DVector<f64>,
     inv_weights: &[f64],
 ) -> Result<Vec<f64>, Error> {
-    let act: Vec<usize> = model.actuated_legs().collect();
+    let act: Vec<(usize, usize, usize)> = model.actuators().collect();
     let a = (g * nsp).transpose();
     let b = nsp.transpose() * inertial;
     let winv = DMatrix::from_diagonal(&DVector::from_iterator(
         act.len(),
-        act.iter().map(|&i| inv_weights[i]),
+        act.iter().map(|&(slot, _, _)| inv_weights[slot]),
     ));
     let gram = &a * &winv * a.transpose();
     let y = gram.lu().solve(&b).ok_or_else(singular)?;
     let tau_a = &winv * a.transpose() * y;
-    let mut tau = vec![0.0; model.n_legs()];
-    for (c, &i) in act.iter().enumerate() {
-        tau[i] = tau_a[c];
+    let mut tau = vec![0.0; model.n_effort_slots()];
+    for (c, &(slot, _, _)) in act.iter().enumerate() {
+        tau[slot] = tau_a[c];
     }
     Ok(tau)
 }
@@ -87,7 +87,7 @@ pub(crate) fn multipliers(
     tau: &[f64],
     inertial: &DVector<f64>,
 ) -> Result<DVector<f64>, Error> {
-    let tau_a = DVector::from_iterator(g.nrows(), model.actuated_legs().map(|i| tau[i]));
+    let tau_a = DVector::from_iterator(g.nrows(), model.actuators().map(|(s, _, _)| tau[s]));
     let rhs = g.transpose() * tau_a - inertial;
     jac.transpose().lu().solve(&rhs).ok_or_else(singular)
 }

@@ -35,9 +35,11 @@ pub use positions::Positions;
 /// Result of the multiplier formulation at one sample.
 #[derive(Clone, Debug)]
 pub struct Solution {
-    /// Actuator efforts, one per leg (N·m for an actuated R, N for an actuated P, zero for a
-    /// passive leg), conjugate to the actuated joint's coordinate as [`LegKind`](crate::mechanism::LegKind)'s table
-    /// defines it; the weighted minimum norm under redundancy.
+    /// Actuator efforts, one per slot of [`crate::Data::tau`] (N·m for an actuated R, N for an
+    /// actuated P, zero for a passive leg's slot; a leg's further actuators after the legs', see
+    /// [`Mechanism::actuators`]), conjugate to the actuated joint's coordinate as
+    /// [`LegKind`](crate::mechanism::LegKind)'s table defines it; the weighted minimum norm
+    /// under redundancy.
     pub tau: Vec<f64>,
     /// Force each leg's guide holds along its direction (N); zero without a guide.
     pub guide_force: Vec<f64>,
@@ -58,7 +60,7 @@ pub struct Solution {
 }
 
 /// Inverse dynamics of one motion sample by Lagrange multipliers, every guide held at its
-/// mechanism offset; `inv_weights` as in [`crate::Data::inv_weights`] (one per leg).
+/// mechanism offset; `inv_weights` as in [`crate::Data::inv_weights`] (one per effort slot).
 pub fn inverse_dynamics(
     model: &Mechanism,
     m: &Motion,
@@ -84,10 +86,11 @@ pub fn inverse_dynamics_guided(
     guides: &[GuideMotion],
     inv_weights: &[f64],
 ) -> Result<Solution, Error> {
-    if inv_weights.len() != model.n_legs() {
+    if inv_weights.len() != model.n_effort_slots() {
         return Err(Error::Invalid(format!(
-            "Lagrange formulation: {} actuator weights given for {} legs",
+            "Lagrange formulation: {} actuator weights given for {} effort slots ({} legs)",
             inv_weights.len(),
+            model.n_effort_slots(),
             model.n_legs()
         )));
     }
