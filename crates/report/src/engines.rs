@@ -166,10 +166,17 @@ fn torque_figure(
 ) -> Result<String, Error> {
     let mut upper = Vec::new();
     let mut lower = Vec::new();
+    // Effort slots past the legs are further actuators of legs with several.
+    let n_legs = run.steps.first().map_or(usize::MAX, |s| s.theta.len());
     for (k, &leg) in p.legs.iter().enumerate() {
+        let name = if leg < n_legs {
+            format!("leg {}", leg + 1)
+        } else {
+            format!("actuator {}", leg + 1)
+        };
         upper.push(
             Line::new(
-                format!("leg {}", leg + 1),
+                name,
                 p.t.clone(),
                 p.measured[k].clone(),
             )

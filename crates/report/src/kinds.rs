@@ -32,6 +32,22 @@ fn joints_text(sc: &Scenario) -> String {
                 ),
                 None => "passive".into(),
             };
+            // Further actuated joints of the leg, with their effort slots (actuator numbers).
+            let n = sc.mechanism.n_legs();
+            let more: Vec<String> = sc
+                .mechanism
+                .actuators()
+                .filter(|&(slot, leg, _)| leg == i && slot >= n)
+                .map(|(slot, _, j)| match l.joint_type(j) {
+                    Some(Joint::Prismatic) => format!("{} (P, actuator {})", j + 1, slot + 1),
+                    _ => format!("{} (R, actuator {})", j + 1, slot + 1),
+                })
+                .collect();
+            let act = if more.is_empty() {
+                act
+            } else {
+                format!("{act}, and at joint {}", more.join(", "))
+            };
             let slider = l
                 .slider
                 .as_ref()
