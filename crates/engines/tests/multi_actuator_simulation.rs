@@ -46,11 +46,13 @@ fn split_runs_measure_the_minimum_norm_split_of_four_actuators_on_three_legs() {
                 );
                 assert!(e.scored > 100, "scored samples: {}", e.scored);
                 assert!(e.peak > 1e-2, "actuator {} carries effort", slot + 1);
-                assert!(e.rel_max <= tol, "actuator {}: {:e}", slot + 1, e.rel_max);
                 scored[slot] += 1;
                 worst[slot] = worst[slot].max(e.rel_max);
             }
         }
+    }
+    for (slot, w) in worst.iter().enumerate() {
+        assert!(*w <= tol, "actuator {}: {w:e}", slot + 1);
     }
     // Every actuator, the elbow's included, is a motor in three of the four rotations.
     assert_eq!(scored, [3; 4]);
