@@ -27,7 +27,11 @@ fn bad_actuated_joints_exit_2_with_one_line_and_no_output_folder() {
     let good = std::fs::read_to_string(workspace().join("tests/data/3rrr_elbow_actuated.toml"))
         .expect("read the test scenario");
     let list = "actuated_joints = [1, 2]";
-    assert_eq!(good.matches(list).count(), 1, "the scenario lists leg 1's joints once");
+    assert_eq!(
+        good.matches(list).count(),
+        1,
+        "the scenario lists leg 1's joints once"
+    );
     let cases: [(&str, String, &[&str]); 4] = [
         (
             "duplicate.toml",

@@ -121,8 +121,8 @@ pub fn joint_points(lp: &LegPose) -> [Vector2<f64>; 3] {
 }
 
 /// Singularity measures at pose `pos` from every leg's pose: the smallest leg measure
-/// ([`LegPose::measure`]) and the inverse condition number `σ_min/σ_max` of the actuated
-/// joints' inverse-Jacobian rows, each scaled to a unit force part and its φ column divided
+/// ([`LegPose::measure`]) and the inverse condition number `σ_min/σ_max` of every actuated
+/// joint's inverse-Jacobian row (all of a leg's actuators), each scaled to a unit force part and its φ column divided
 /// by [`Mechanism::length_scale`] (for base-actuated RRR legs these rows are eq. 11's `A_i`,
 /// so the measure is [`pkm_model::kinematics::conditioning`]'s).
 pub fn conditioning(
@@ -133,15 +133,17 @@ pub fn conditioning(
     let inv_len = 1.0 / model.length_scale();
     let mut ata = Matrix3::zeros();
     let mut leg_min = f64::INFINITY;
-    for (i, (leg, lp)) in model.legs.iter().zip(poses).enumerate() {
+    for lp in poses {
         leg_min = leg_min.min(lp.measure);
-        if leg.actuated {
-            let j = joint_jacobian(leg, i, pos, lp.base, leg.actuated_joint)?;
-            let f = j.x.hypot(j.y);
-            let scale = if f > 1e-12 { f } else { j.norm().max(1e-300) };
-            let a = Vector3::new(j.x / scale, j.y / scale, j.z * inv_len / scale);
-            ata += a * a.transpose();
-        }
+    }
+    // Every actuator's row, a leg's further actuators after the legs' (slot order).
+    for (_, i, jt) in model.actuators() {
+        let (leg, lp) = (&model.legs[i], &poses[i]);
+        let j = joint_jacobian(leg, i, pos, lp.base, jt)?;
+        let f = j.x.hypot(j.y);
+        let scale = if f > 1e-12 { f } else { j.norm().max(1e-300) };
+        let a = Vector3::new(j.x / scale, j.y / scale, j.z * inv_len / scale);
+        ata += a * a.transpose();
     }
     let eig = ata.symmetric_eigenvalues();
     let (max, min) = (eig.max().max(0.0), eig.min().max(0.0));

@@ -175,13 +175,9 @@ fn torque_figure(
             format!("actuator {}", leg + 1)
         };
         upper.push(
-            Line::new(
-                name,
-                p.t.clone(),
-                p.measured[k].clone(),
-            )
-            .style(Style::Wide)
-            .colour(k),
+            Line::new(name, p.t.clone(), p.measured[k].clone())
+                .style(Style::Wide)
+                .colour(k),
         );
         lower.push(Line::new("", p.t.clone(), p.error[k].clone()).colour(k));
     }

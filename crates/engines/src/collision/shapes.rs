@@ -210,7 +210,12 @@ pub fn all_rrr(model: &Mechanism) -> bool {
 /// are poses the mechanism cannot take, see [`cannot_reach`]).
 pub fn position(model: &Mechanism, data: &mut Data, pos: &Vector3<f64>) -> Result<(), Error> {
     if all_rrr(model) {
-        return kinematics::position(model, data, pos);
+        kinematics::position(model, data, pos)?;
+        // An RRR leg actuated at another joint than its base: its conditioning needs the
+        // general path's poses too (see [`conditioning`]).
+        if model.is_base_actuated_rrr() {
+            return Ok(());
+        }
     }
     data.check(model)?;
     for (i, leg) in model.legs.iter().enumerate() {
@@ -225,8 +230,8 @@ pub fn cannot_reach(e: &Error) -> bool {
 }
 
 /// Singularity measures at the pose last given to [`position`]:
-/// [`pkm_model::kinematics::conditioning`] for an all-RRR mechanism, [`crate::kinds::conditioning`]
-/// otherwise.
+/// [`pkm_model::kinematics::conditioning`] for base-actuated RRR legs, [`crate::kinds::conditioning`]
+/// otherwise (every actuator's row).
 ///
 /// Errors: a pose next to the one given that leaves the workspace (the central differences).
 pub fn conditioning(
@@ -234,7 +239,7 @@ pub fn conditioning(
     data: &Data,
     pos: &Vector3<f64>,
 ) -> Result<Conditioning, Error> {
-    if all_rrr(model) {
+    if model.is_base_actuated_rrr() {
         return Ok(kinematics::conditioning(model, data));
     }
     let poses: Vec<_> = data.chain.iter().map(|c| c.pose).collect();
