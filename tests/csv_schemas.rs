@@ -151,7 +151,6 @@ const DIMENSIONLESS: [&str; 9] = [
     "time_scale",
 ];
 
-
 /// Whether a numeric column's header names its unit or a dimensionless quantity.
 fn has_unit(h: &str) -> bool {
     let word = |w: &str| {

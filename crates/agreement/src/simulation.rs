@@ -300,7 +300,8 @@ fn geometry_checks(r: &SimulationReport) -> Vec<Check> {
 
 /// The header of [`series_csv`], every column with its SI unit: per actuator its effort
 /// (`tau_*_nm` for a revolute, `f_*_n` for a slider) and its joint coordinate and rate
-/// (`theta_*_rad`, `thetad_*_rad_per_s`, or `s_*_m`, `sd_*_m_per_s` for a slider).
+/// (`theta_*_rad`, `thetad_*_rad_per_s`, or `s_*_m`, `sd_*_m_per_s` for a slider; the
+/// coordinate per leg, the rate per actuator).
 pub fn series_header(report: &SimulationReport) -> Vec<String> {
     let n = report.motion.actuation.len();
     let slider = |i: usize| report.force_actuators.get(i).copied().unwrap_or(false);
@@ -313,11 +314,21 @@ pub fn series_header(report: &SimulationReport) -> Vec<String> {
         header.push(format!("{e}_analytic_{}_{u}", i + 1));
         header.push(format!("{e}_measured_{}_{u}", i + 1));
     }
-    for i in (0..n).filter(|&i| report.motion.summary.guide[i].is_some()) {
+    for i in (0..n).filter(|&i| {
+        report
+            .motion
+            .summary
+            .guide
+            .get(i)
+            .is_some_and(Option::is_some)
+    }) {
         header.push(format!("f_guide_analytic_{}_n", i + 1));
         header.push(format!("f_guide_measured_{}_n", i + 1));
     }
-    for i in 0..n {
+    // The joint coordinate per leg (its first actuated joint), the rate per actuator (effort
+    // slot): more rates than coordinates when a leg has several actuators.
+    let n_legs = report.motion.steps.first().map_or(n, |s| s.theta.len());
+    for i in 0..n_legs {
         let (q, u) = if slider(i) {
             ("s", "m")
         } else {
@@ -359,7 +370,14 @@ pub fn series_header(report: &SimulationReport) -> Vec<String> {
 pub fn series_csv(report: &SimulationReport) -> Result<Vec<u8>, Error> {
     let n = report.motion.actuation.len();
     let guides: Vec<usize> = (0..n)
-        .filter(|&i| report.motion.summary.guide[i].is_some())
+        .filter(|&i| {
+            report
+                .motion
+                .summary
+                .guide
+                .get(i)
+                .is_some_and(Option::is_some)
+        })
         .collect();
     let mut rows = Vec::new();
     let runs = std::iter::once(&report.motion)
