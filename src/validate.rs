@@ -549,7 +549,11 @@ fn engines_and_sweep(suite: &Suite, progress: &dyn Progress) -> Raw {
         },
         || {
             rayon::join(
-                || per_scenario(scenarios, progress, agreement::study::certify),
+                || {
+                    per_scenario(scenarios, progress, |sc| {
+                        agreement::study::certify_with(sc, progress)
+                    })
+                },
                 || {
                     rayon::join(
                         || per_scenario(scenarios, progress, collision::validate_scenario),

@@ -24,7 +24,6 @@ use pkm_harness::agreement::benchmarks::{
     angle_checks, error_check, four_bar_reference, load_point_reference, load_reference_angles,
     max_point_error, order_check, pendulum_reference, reference_errors, ReferenceAngle,
 };
-use pkm_harness::tables::fmt;
 use std::path::Path;
 
 type V7 = SVector<f64, 7>;
@@ -556,7 +555,27 @@ fn four_bar_explore() {
                     .fold(0.0f64, |w, a| w.max((a - x.angles[0]).abs()))
             })
             .unwrap_or(f64::NAN);
-        println!("four-bar T {horizon} dt {dt:e} pgs {pgs}: max |ΔB0| {:e} m at t = {:.2} s, crank spread at end {spread:e} rad, gap {:e}, {:.1} s", worst.0, worst.1, run.max_gap, t.elapsed().as_secs_f64());
+        // The error's growth: the largest |ΔB0| up to every 2 s, and the crank angle's lag
+        // behind the reference at the end (a phase error, against a spread of the cranks).
+        let growth: Vec<String> = run
+            .samples
+            .iter()
+            .zip(&r)
+            .scan(0.0f64, |w, (x, th)| {
+                let a = x.angles[0];
+                *w = w.max(((a.cos() - th.cos()).powi(2) + (a.sin() - th.sin()).powi(2)).sqrt());
+                Some((x.time, *w))
+            })
+            .filter(|(t, _)| (t / 2.0 - (t / 2.0).round()).abs() < 1e-9 && *t > 0.0)
+            .map(|(t, w)| format!("{t:.0} s: {w:.2e}"))
+            .collect();
+        let lag = run
+            .samples
+            .last()
+            .zip(r.last())
+            .map(|(x, th)| x.angles[0] - th)
+            .unwrap_or(f64::NAN);
+        println!("four-bar T {horizon} dt {dt:e} pgs {pgs}: max |ΔB0| {:e} m at t = {:.2} s, crank spread at end {spread:e} rad, angle − reference at end {lag:e} rad, gap {:e}, {:.1} s; max |ΔB0| up to {}", worst.0, worst.1, run.max_gap, t.elapsed().as_secs_f64(), growth.join(", "));
     }
 }
 
@@ -738,35 +757,25 @@ fn four_bar_b0() -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
-#[test]
-#[ignore = "writes data/four_bar_reference.csv: cargo test --release --test benchmarks -- --ignored write_four_bar_reference"]
-fn write_four_bar_reference() {
-    let mut out = String::from(
-        "# IFToMM benchmark A02, N-four-bar mechanism (N = 40, bars 1 m, 1 kg uniform, g = 9.81 m/s^2, 20 s),\n\
-         # point B0 (tip of the first crank, its pivot at the origin); cranks vertical at t = 0, B0 moving at +1 m/s along x.\n\
-         # NOT the published reference: the benchmark's A02_solution_data.txt was not available here.\n\
-         # Computed by pkm-harness from the chain's one-degree-of-freedom equation (equal bars: every crank at the\n\
-         # same angle theta, couplers translating): theta'' = -g cos(theta) [(N+1)/2 + N] m L / [(N+1) m L^2/3 + N m L^2],\n\
-         # classical RK4 at steps <= 1e-5 s (pkm_agreement::benchmarks::four_bar_reference); x = L cos(theta), y = L sin(theta).\n\
-         time_s,x_m,y_m\n",
-    );
-    for (t, x, y) in four_bar_b0() {
-        out.push_str(&format!("{},{},{}\n", fmt(t), fmt(x), fmt(y)));
-    }
-    std::fs::write(four_bar_path(), out).expect("write data/four_bar_reference.csv");
-}
+/// Largest distance (m) between the published A02 reference and the chain's
+/// one-degree-of-freedom equation over the 20 s: two independent solutions of the benchmark.
+const FOUR_BAR_EQUATION_AGREEMENT: f64 = 1e-5;
 
 #[test]
-fn four_bar_reference_file_matches_its_equation() {
+fn four_bar_published_reference_matches_the_one_dof_equation() {
     let file = load_point_reference(&four_bar_path()).expect("data/four_bar_reference.csv loads");
     let fresh = four_bar_b0();
     assert_eq!(file.len(), fresh.len());
+    let mut worst = 0.0_f64;
     for (a, b) in file.iter().zip(&fresh) {
-        assert!(
-            (a.time - b.0).abs() < 1e-12 && (a.x - b.1).abs() < 1e-12 && (a.y - b.2).abs() < 1e-12,
-            "{a:?} vs {b:?}"
-        );
+        assert!((a.time - b.0).abs() < 1e-12, "{a:?} vs {b:?}");
+        worst = worst.max((a.x - b.1).hypot(a.y - b.2));
     }
+    // The published digits (six) alone leave about 5e-7 m.
+    assert!(
+        worst <= FOUR_BAR_EQUATION_AGREEMENT && worst > 0.0,
+        "published reference vs the 1-DOF equation: {worst:e} m"
+    );
     // The motion is a full turn-over (B0 passes the horizontal, singular, positions).
     assert!(file.iter().any(|p| p.y < -0.9) && file.iter().any(|p| p.y > 0.9));
 }

@@ -53,9 +53,9 @@ struct Bars(Mutex<Option<(ProgressBar, String, std::time::Instant)>>);
 impl Progress for Bars {
     fn begin(&self, stage: &str, total: u64) {
         let bar = ProgressBar::new(total);
-        if let Ok(style) =
-            ProgressStyle::with_template("{prefix:>16} [{bar:40}] {pos}/{len} {elapsed_precise}")
-        {
+        if let Ok(style) = ProgressStyle::with_template(
+            "{prefix:>16} [{bar:40}] {pos}/{len} {elapsed_precise} {wide_msg}",
+        ) {
             bar.set_style(style.progress_chars("=> "));
         }
         bar.set_prefix(stage.to_string());
@@ -67,6 +67,13 @@ impl Progress for Bars {
         if let Ok(b) = self.0.lock() {
             if let Some((b, _, _)) = b.as_ref() {
                 b.inc(n);
+            }
+        }
+    }
+    fn detail(&self, text: &str) {
+        if let Ok(b) = self.0.lock() {
+            if let Some((b, _, _)) = b.as_ref() {
+                b.set_message(text.to_string());
             }
         }
     }

@@ -7,7 +7,8 @@
 //! * The rigid pendulum — against a fourth-order Runge–Kutta integration of
 //!   `θ̈ = −(m g c / I_O) cos θ` at a step far below the engine's ([`pendulum_reference`]); the
 //!   engine's observed order of accuracy in dt ([`observed_order`], [`order_check`]).
-//! * The N-four-bar — against its own one-degree-of-freedom equation ([`four_bar_reference`]).
+//! * The N-four-bar — against the benchmark's published reference (`data/four_bar_reference.csv`),
+//!   which its one-degree-of-freedom equation ([`four_bar_reference`]) reproduces.
 
 use super::Check;
 use pkm_model::error::Error;
@@ -361,14 +362,15 @@ pub fn four_bar_run(reference: &[PointSample]) -> Result<BenchmarkRun, Error> {
     Ok(BenchmarkRun {
         name: "n-four-bar".into(),
         source: format!(
-            "IFToMM benchmark A02 (N = {}, bars {} m, {} kg, g = {} m/s²), point B0; reference \
-             `data/four_bar_reference.csv`",
-            f.n, f.length, f.mass, f.g
+            "IFToMM benchmark A02 (N = {}, bars {} m, {} kg, g = {} m/s²), point B0, against the \
+             benchmark's published reference solution (González et al. 2006: ADAMS/Solver, every \
+             {} s over 20 s, six significant digits; `data/four_bar_reference.csv`)",
+            f.n, f.length, f.mass, f.g, f.output_interval
         ),
         limits: format!(
-            "NOT the published reference (the benchmark's solution file was not available): \
-             the harness's own RK4 integration of the chain's one-degree-of-freedom equation, \
-             which holds for equal bars; checked over the first {} s of the 20 s, one full turn",
+            "checked over the first {} s of the 20 s, one full turn through both horizontal \
+             (singular) positions; over the whole 20 s the error at this step grows past the \
+             tolerance (`tests/benchmarks.rs`, `four_bar_explore`)",
             f.horizon
         ),
         settings,

@@ -36,6 +36,9 @@ pub trait Progress: Sync {
     fn stage(&self, _stage: &str, _total: u64) {}
     /// `n` steps are done (what [`Progress::advance`] calls by default).
     fn inc(&self, _n: u64) {}
+    /// What the current stage is doing now, in a few words (e.g. a settings study's round and
+    /// run); for display only, never part of a result.
+    fn detail(&self, _text: &str) {}
 }
 
 /// A [`Progress`] that shows nothing.

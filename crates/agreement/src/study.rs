@@ -4,8 +4,9 @@
 //! # The study
 //! Starting from the scenario's settings (the trajectory's step, the default PGS sweeps) the
 //! simulation runs at three settings side by side: the current `(dt, k)`, a coarser step
-//! `(r·dt, k)` (`r = 2` where the trajectory allows it) and half the sweeps `(dt, k/2)`. For
-//! every scored quantity `e` (the checks of [`super::simulation::scored_checks`]):
+//! `(r·dt, k)` (`r = 2` where the trajectory allows it, or the previous round's step) and half
+//! the sweeps `(dt, k/2)`. For every scored quantity `e` (the checks of
+//! [`super::simulation::scored_checks`]):
 //!
 //! * the **observed order** in dt is `p = ln(e(r·dt) / e(dt)) / ln r`;
 //! * the **discretisation** part at dt is the Richardson estimate with the expected order `q`
@@ -23,17 +24,20 @@
 //! `(share / D)^(1/q)` (then rounded to the trajectory's step divided by a whole number, so every
 //! segment stays a whole number of steps), and the sweeps grow with the geometric rate measured
 //! between `k/2` and `k` (doubling when that rate is not measurable). The most demanding
-//! quantity decides. The budget is bounded: at most [`Study::max_refinements`] refinements,
+//! quantity decides. One setting changes at a time: a round that refines the step keeps the
+//! sweeps, so that round's coarser-step run is the previous round's main run, reused as it
+//! stands (likewise the half-sweeps run when the sweeps exactly doubled); only the missing runs
+//! are made. The budget is bounded: at most [`Study::max_refinements`] refinements,
 //! the step no finer than [`Study::min_dt`], the sweeps no more than
 //! [`Study::max_pgs_iterations`]; a quantity that cannot reach its tolerance within them ends
 //! the study with a one-line error naming the scenario file and the quantity. A failing quantity
 //! that does not respond to the settings at all ([`Budget::insensitive`], e.g. a wrong analytic
 //! model) ends the study at the current settings: its check fails in the report. Nothing is
-//! cached: the same scenario takes the same path on every run.
+//! kept between calls: the same scenario takes the same path on every run.
 
 // Negated comparisons are deliberate: a NaN must count as exceeding a bound.
 
-use super::{simulation, Check, Comparison};
+use super::{simulation, Check, Comparison, Progress};
 use pkm_engines::simulation::{self as sim, SimulationReport};
 use pkm_model::error::Error;
 use pkm_scenario::simulation::Study;
@@ -227,34 +231,102 @@ fn coarser(scenario: &Scenario, dt: f64, base: f64) -> f64 {
         .unwrap_or(0.5 * dt)
 }
 
-/// The main run and the budget pair at `s`, side by side.
+/// A set of runs the study has made: its settings and its report (sensors only on a main run).
+struct Made {
+    settings: Settings,
+    sensors: bool,
+    report: SimulationReport,
+}
+
+/// Smallest step ratio accepted from an earlier round as the budget's step pair (closer steps
+/// make the Richardson estimate `1 / (r^q − 1)` amplify the noise).
+const MIN_PAIR_RATIO: f64 = 1.4;
+
+/// The step partner of `s` among the runs made: the same sweeps at the nearest coarser step,
+/// at least [`MIN_PAIR_RATIO`] coarser.
+fn step_partner(made: &[Made], s: Settings) -> Option<usize> {
+    made.iter()
+        .enumerate()
+        .filter(|(_, m)| {
+            let t = m.settings;
+            t.pgs == s.pgs && t.split_pgs == s.split_pgs && t.dt >= MIN_PAIR_RATIO * s.dt
+        })
+        .min_by(|a, b| a.1.settings.dt.total_cmp(&b.1.settings.dt))
+        .map(|(i, _)| i)
+}
+
+/// The sweep partner of `s` among the runs made: the same step with half the sweeps (an
+/// earlier round's main run when that round had half the sweeps).
+fn sweep_partner(made: &[Made], s: Settings) -> Option<usize> {
+    made.iter().position(|m| m.settings == s.fewer_sweeps())
+}
+
+/// The main run at `s` and its budget pair (indices into `made`): a coarser step and half the
+/// sweeps. An earlier round's run that is such a member (the previous round's main run when
+/// this round refined the step alone) serves as it stands; only the missing runs are made,
+/// side by side.
 fn runs_at(
     scenario: &Scenario,
     s: Settings,
     base: f64,
-) -> Result<
-    (
-        SimulationReport,
-        SimulationReport,
-        SimulationReport,
-        Settings,
-    ),
-    Error,
-> {
+    made: &mut Vec<Made>,
+    progress: &dyn Progress,
+) -> Result<(usize, usize, usize), Error> {
+    let sensors = scenario.simulation.sensors;
+    let main = made
+        .iter()
+        .position(|m| m.settings == s && (m.sensors || !sensors));
+    let step = step_partner(made, s);
+    let sweep = sweep_partner(made, s);
     let coarse = Settings {
         dt: coarser(scenario, s.dt, base),
         ..s
     };
-    let (main, (c, f)) = rayon::join(
-        || sim::validate_scenario(&at(scenario, s, true)),
+    let fewer = s.fewer_sweeps();
+    let split = scenario.mechanism.actuated_legs().count() > 3;
+    let run = |t: Settings, sensors: bool, what: &str, need: bool| {
+        need.then(|| {
+            let r = sim::validate_scenario(&at(scenario, t, sensors));
+            progress.detail(&format!(
+                "{}: {what} run at {} done",
+                scenario.name,
+                t.describe(split)
+            ));
+            r
+        })
+    };
+    let (m, (c, f)) = rayon::join(
+        || run(s, sensors, "main", main.is_none()),
         || {
             rayon::join(
-                || sim::validate_scenario(&at(scenario, coarse, false)),
-                || sim::validate_scenario(&at(scenario, s.fewer_sweeps(), false)),
+                || run(coarse, false, "coarser-step", step.is_none()),
+                || run(fewer, false, "fewer-sweeps", sweep.is_none()),
             )
         },
     );
-    Ok((main?, c?, f?, coarse))
+    // In order, so the error reported is the same whatever the thread count.
+    let mut index = |found: Option<usize>,
+                     new: Option<Result<SimulationReport, Error>>,
+                     t,
+                     sensors| match (found, new) {
+        (Some(i), _) => Ok(i),
+        (None, Some(r)) => {
+            made.push(Made {
+                settings: t,
+                sensors,
+                report: r?,
+            });
+            Ok(made.len() - 1)
+        }
+        (None, None) => Err(Error::Invalid(format!(
+            "scenario `{}`: the settings study lost a run",
+            scenario.name
+        ))),
+    };
+    let m = index(main, m, s, sensors)?;
+    let c = index(step, c, coarse, false)?;
+    let f = index(sweep, f, fewer, false)?;
+    Ok((m, c, f))
 }
 
 /// The expected order in dt of a scored check.
@@ -467,8 +539,11 @@ fn refine(
             .min(m_max);
         dt = lim.base / m;
     }
+    // One setting at a time: a round that refines the step keeps the sweeps, so this round's
+    // main run is the next one's step partner (the sweeps follow in a later round if needed).
+    let refined = dt < s.dt;
     let grow = |k: usize, free: bool| {
-        if free && factor > 1.0 {
+        if free && factor > 1.0 && !refined {
             let v = (k as f64 * factor / 8.0).ceil() as usize * 8;
             v.clamp(k, lim.study.max_pgs_iterations.max(k))
         } else {
@@ -503,6 +578,12 @@ fn unreachable(scenario: &Scenario, b: &Budget, s: Settings, why: &str) -> Error
 /// documentation). Errors: a run that cannot be built or diverges, and (auto) a quantity the
 /// study's budget cannot bring under its tolerance.
 pub fn certify(scenario: &Scenario) -> Result<Certified, Error> {
+    certify_with(scenario, &super::Silent)
+}
+
+/// [`certify`], telling `progress` ([`Progress::detail`]) each round's settings and each run as
+/// it ends. The result does not depend on `progress`.
+pub fn certify_with(scenario: &Scenario, progress: &dyn Progress) -> Result<Certified, Error> {
     let (mut s, base) = start(scenario)?;
     let study = scenario.simulation.study.clone();
     let lim = study.as_ref().map(|st| Limits {
@@ -510,22 +591,36 @@ pub fn certify(scenario: &Scenario) -> Result<Certified, Error> {
         base,
         min_dt: st.min_dt.unwrap_or(base / 10.0).min(s.dt),
     });
+    let split = scenario.mechanism.actuated_legs().count() > 3;
     let mut levels = Vec::new();
+    let mut made = Vec::new();
     let rounds = study.as_ref().map_or(0, |st| st.max_refinements);
     for round in 0..=rounds {
-        let (main, c, f, coarse) = runs_at(scenario, s, base)?;
-        let b = budget(&main, &c, &f, coarse.dt / s.dt);
+        progress.detail(&format!(
+            "{}: settings round {} at {}",
+            scenario.name,
+            round + 1,
+            s.describe(split)
+        ));
+        let (m, c, f) = runs_at(scenario, s, base, &mut made, progress)?;
+        let (coarse, fewer) = (made[c].settings, made[f].settings);
+        let b = budget(
+            &made[m].report,
+            &made[c].report,
+            &made[f].report,
+            coarse.dt / s.dt,
+        );
         levels.push(level(s, &b));
         // Done when every quantity passes, or when one that fails does not respond to the
         // settings (refining cannot help it; its check fails in the report).
         let done = b.iter().all(Budget::passes) || b.iter().any(|x| !x.passes() && x.insensitive());
         let Some(lim) = lim.as_ref().filter(|_| !done) else {
             return Ok(Certified {
-                report: main,
+                report: made.swap_remove(m).report,
                 auto: study.is_some(),
                 levels,
                 coarse,
-                fewer: s.fewer_sweeps(),
+                fewer,
                 budget: b,
             });
         };
@@ -542,7 +637,7 @@ pub fn certify(scenario: &Scenario) -> Result<Certified, Error> {
                 return Err(unreachable(scenario, w, s, &why));
             }
         }
-        let next = refine(scenario, s, s.fewer_sweeps(), &b, lim)?;
+        let next = refine(scenario, s, fewer, &b, lim)?;
         if next == s {
             let w = b.iter().find(|b| !b.passes());
             if let Some(w) = w {
