@@ -312,8 +312,8 @@ fn csv_has_every_run_and_is_deterministic() {
     let text = String::from_utf8(ca).expect("utf8");
     let mut lines = text.lines();
     let header = lines.next().expect("header");
-    assert!(header.starts_with("run,t,sample,boundary,tau_analytic_1,tau_measured_1"));
-    assert!(header.contains("f_guide_measured_3"));
+    assert!(header.starts_with("run,t_s,sample,boundary,tau_analytic_1_nm,tau_measured_1_nm"));
+    assert!(header.contains("f_guide_measured_3_n"));
     assert_eq!(
         lines.count(),
         a.motion.steps.len() + a.open_loop.steps.len()

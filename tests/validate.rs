@@ -617,12 +617,15 @@ fn fitted_machines_are_compared_as_findings() {
     o.fitted = vec![data("small_4rrr.toml")];
     o.write = false;
     let v = validate(&o, &Silent).unwrap();
+    // The paper comparison leads with the fitted machines, as its first subsection.
     let sec = v
         .report
         .sections
         .iter()
-        .find(|s| s.title.starts_with("Calibration"))
-        .expect("calibration section");
+        .find(|s| s.title.starts_with("Paper comparison"))
+        .and_then(|s| s.subsections.first())
+        .filter(|s| s.title == "The fitted machines")
+        .expect("fitted machines subsection first");
     assert!(sec.markdown.contains("Spearman"));
     assert!(sec
         .checks
