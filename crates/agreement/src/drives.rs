@@ -10,12 +10,13 @@
 //! sweep cell (its mechanism carries the rotors throughout); every cell is shown.
 //!
 //! **Splits against Rapier** (redundant machines without guides): the split runs of
-//! [`pkm_engines::simulation`] score the minimum-norm split; here the same run, the last
-//! actuated leg fed, scores two more splits: the copper-weighted split with unlike motors (the
-//! first actuator's winding resistance doubled: a per-actuator drive set) and the peak-limited
-//! split with a limit that binds (the first actuator rated at [`BINDING_FRACTION`] of its
-//! weighted-split peak, the others unlimited). The fed leg is given that split's torque; the three motors must then
-//! supply that split's remaining torques, which are compared with the simulation's tolerances.
+//! [`pkm_engines::simulation`] score the minimum-norm split; here the same run, the actuated
+//! legs after the first three fed, scores two more splits: the copper-weighted split with unlike
+//! motors (the first actuator's winding resistance doubled: a per-actuator drive set) and, for a
+//! machine with one redundant actuator, the peak-limited split with a limit that binds (the
+//! first actuator rated at [`BINDING_FRACTION`] of its weighted-split peak, the others
+//! unlimited). The fed legs are given that split's torques; the three motors must then supply
+//! that split's remaining torques, which are compared with the simulation's tolerances.
 
 use super::Check;
 use pkm_engines::simulation::{self, measure, Actuation, ErrorStats, Run, RunBuilder, RunKind};
@@ -188,13 +189,17 @@ fn run_study(driven: &Scenario, source: String, ok: &[CellResult]) -> Result<Dri
 }
 
 /// The weighted and peak-limited splits of a redundant machine without guides, each in one
-/// Rapier run with the last actuated leg fed (see the module documentation).
+/// Rapier run with the actuated legs after the first three fed, so that three position motors
+/// remain (see the module documentation). The peak-limited split bounds one actuator on the
+/// one-dimensional null space of a machine with one redundant actuator; with more it is not
+/// defined, and only the weighted split runs.
 pub fn split_runs(driven: &Scenario, drives: &Drives) -> Vec<SplitRun> {
     let model = &driven.mechanism;
     let act: Vec<usize> = model.actuated_legs().collect();
     if act.len() <= 3 || model.n_guides() > 0 {
         return Vec::new();
     }
+    let fed = act[3..].to_vec();
     let mut unlike = drives.clone();
     unlike.actuators[0].resistance *= RESISTANCE_FACTOR;
     let what = format!(
@@ -209,9 +214,13 @@ pub fn split_runs(driven: &Scenario, drives: &Drives) -> Vec<SplitRun> {
         split: Split::PeakLimited,
         ..unlike
     };
-    [(weighted, what.clone()), (peak, what)]
+    let mut splits = vec![(weighted, what.clone())];
+    if fed.len() == 1 {
+        splits.push((peak, what));
+    }
+    splits
         .into_par_iter()
-        .map(|(d, what)| split_run(driven, d, &what, *act.last().unwrap_or(&0)))
+        .map(|(d, what)| split_run(driven, d, &what, &fed))
         .collect()
 }
 
@@ -222,7 +231,7 @@ const MAX_REFINEMENTS: usize = 3;
 /// for the minimum-norm split runs), refined while its measured torques miss the tolerances:
 /// each refinement halves the step (the torque error is O(dt²)) and doubles the split runs' PGS
 /// sweeps, at most [`MAX_REFINEMENTS`] times. The settings that scored it are in its `setting`.
-fn split_run(driven: &Scenario, drives: Drives, what: &str, fed: usize) -> SplitRun {
+fn split_run(driven: &Scenario, drives: Drives, what: &str, fed: &[usize]) -> SplitRun {
     let mut sc = driven.clone();
     let mut r = split_run_at(&sc, drives.clone(), what, fed);
     for k in 1..=MAX_REFINEMENTS {
@@ -254,9 +263,14 @@ fn meets_tolerances(sc: &Scenario, run: &Run, kinks: &[usize]) -> bool {
 }
 
 /// One split's run: the series, the binding limit (peak-limited), the simulation.
-fn split_run_at(driven: &Scenario, mut drives: Drives, what: &str, fed: usize) -> SplitRun {
+fn split_run_at(driven: &Scenario, mut drives: Drives, what: &str, fed: &[usize]) -> SplitRun {
     let split = drives.split;
-    let mut setting = format!("{what}; leg {} fed", fed + 1);
+    let legs: Vec<String> = fed.iter().map(|i| (i + 1).to_string()).collect();
+    let mut setting = format!(
+        "{what}; leg{} {} fed",
+        if fed.len() > 1 { "s" } else { "" },
+        legs.join(", ")
+    );
     let mut limit = None;
     let mut kinks = Vec::new();
     let run = (|| {
@@ -304,17 +318,17 @@ fn split_run_at(driven: &Scenario, mut drives: Drives, what: &str, fed: usize) -
     }
 }
 
-/// The Rapier run of `n` samples with leg `fed` given `series` and the rest position motors.
+/// The Rapier run of `n` samples with the legs `fed` given `series` and the rest position motors.
 fn simulate(
     driven: &Scenario,
     traj: &pkm_model::trajectory::Trajectory,
     n: usize,
-    fed: usize,
+    fed: &[usize],
     series: &[Vec<f64>],
 ) -> Result<Run, Error> {
     RunBuilder::new(&driven.mechanism, traj, &driven.simulation)
         .samples(n)
-        .kind(RunKind::Split { fed: vec![fed] })
+        .kind(RunKind::Split { fed: fed.to_vec() })
         .scenario(&driven.name)
         .torques(series)
         .run()

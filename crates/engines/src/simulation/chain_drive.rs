@@ -678,21 +678,11 @@ pub fn split_conditioning(
             Err(Error::Singular { .. }) => return Ok(0.0),
             Err(e) => return Err(e),
         }
-        let mut ata = nalgebra::Matrix3::zeros();
-        for (_, i, j) in model.actuators().filter(|(s, _, _)| !fed.contains(s)) {
-            let row = data.chain[i].rows[j];
-            let f = row.x.hypot(row.y);
-            if f > 0.0 {
-                let a = Vector3::new(row.x, row.y, row.z * inv_len) / f;
-                ata += a * a.transpose();
-            }
-        }
-        let tr = ata.trace() / 3.0;
-        let measure = if tr > 0.0 {
-            (ata.determinant() / (tr * tr * tr)).max(0.0)
-        } else {
-            0.0
-        };
+        let rows = model
+            .actuators()
+            .filter(|(s, _, _)| !fed.contains(s))
+            .map(|(_, i, j)| data.chain[i].rows[j]);
+        let (_, measure) = chain::dynamics::actuation_measure(rows, inv_len);
         worst = worst.min(measure);
     }
     Ok(worst)

@@ -202,9 +202,23 @@ fn legs_stage(
 /// [`crate::kinematics`] does by `det(ÃᵀÃ)/(tr(ÃᵀÃ)/3)³`; for an RRR leg actuated at its base
 /// the scaled row is eq. (11)'s row of `A`.
 fn parallel_measure(model: &Mechanism, shares: &[LegShare], inv_len: f64) -> (Matrix3<f64>, f64) {
+    actuation_measure(
+        model.actuators().map(|(_, i, j)| shares[i].rows[j]),
+        inv_len,
+    )
+}
+
+/// The parallel-singularity measure of a set of actuator rows `(f_x, f_y, m)` (a unit effort's
+/// wrench on the platform, N and N·m per N or N·m): each row scaled to a unit force, its moment
+/// divided by the length scale (`inv_len` = 1 / [`Mechanism::length_scale`]), summed into
+/// `ÃᵀÃ`; returns `ÃᵀÃ` and `det(ÃᵀÃ)/(tr(ÃᵀÃ)/3)³` (1 when the rows are orthogonal and of
+/// equal weight, 0 at a parallel singularity).
+pub fn actuation_measure(
+    rows: impl IntoIterator<Item = Vector3<f64>>,
+    inv_len: f64,
+) -> (Matrix3<f64>, f64) {
     let mut ata = Matrix3::zeros();
-    for (_, i, j) in model.actuators() {
-        let row = shares[i].rows[j];
+    for row in rows {
         let f = Vector2::new(row.x, row.y).norm();
         if f > 0.0 {
             let a = Vector3::new(row.x, row.y, row.z * inv_len) / f;
