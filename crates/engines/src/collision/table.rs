@@ -1,7 +1,7 @@
 //! The sweep as two CSV tables, one observation per row (write them with
 //! [`pkm_scenario::tables::write_atomic`]):
 //!
-//! - [`csv`] (`collision_sweep.csv`), one row per orientation φ: `scenario`, `phi_deg`, the
+//! - [`csv()`] (`collision_sweep.csv`), one row per orientation φ: `scenario`, `phi_deg`, the
 //!   position counts (`poses`, `unreachable`, `singular`, `colliding`: same-layer contact under
 //!   the scenario's layers), `feasible` (`true`/`false`), the smallest conditioning measures
 //!   (`min_leg_measure`, `min_parallel_measure`, dimensionless), `min_clearance_m` with its
