@@ -169,8 +169,6 @@ fn validate_passes_at_default_settings_on_untuned_machines() {
 }
 
 #[test]
-#[ignore = "slow (minutes): five redundancy-split runs at the step and sweeps a 5RRR needs; \
-            cargo test --release --test settings -- --ignored"]
 fn validate_passes_at_default_settings_on_a_5rrr() {
     validate_passes_on(&["five_rrr"]);
 }
