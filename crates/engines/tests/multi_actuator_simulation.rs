@@ -8,9 +8,16 @@ use pkm_engines::simulation::{validate_scenario, Actuation, RunKind};
 use pkm_scenario::Scenario;
 use std::path::Path;
 
+/// The test machine at fixed settings fine enough for its split runs (this crate runs no
+/// convergence study; `validate` chooses its own with `settings = "auto"`): the split runs'
+/// errors are the solver's and fall as dt² (with 2048 sweeps, worst rel. max about 4x smaller
+/// per halving of the step), so 0.25 ms and 2048 split sweeps meet the default 1e-4.
 fn scenario() -> Scenario {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/3rrr_elbow_actuated.toml");
-    Scenario::from_file(p).expect("test scenario loads")
+    let mut sc = Scenario::from_file(p).expect("test scenario loads");
+    sc.simulation.dt = Some(2.5e-4);
+    sc.simulation.split_pgs_iterations = 2048;
+    sc
 }
 
 #[test]
