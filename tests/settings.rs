@@ -173,8 +173,33 @@ fn validate_passes_at_default_settings_on_a_5rrr() {
     validate_passes_on(&["five_rrr"]);
 }
 
-/// `validate` on the `tests/data` scenarios `names` passes, with torque checks for every one.
-fn validate_passes_on(names: &[&str]) {
+/// The test machine with two actuators in one leg (`tests/data/3rrr_elbow_actuated.toml`, leg
+/// 1's elbow actuated too) at default settings: every check passes, and each of the four
+/// actuators, the elbow's included, has its own torque checks.
+#[test]
+fn validate_passes_at_default_settings_on_an_elbow_actuated_3rrr() {
+    let name = "3rrr_elbow_actuated";
+    let v = validate_passes_on(&[name]);
+    let checks = v.report.checks();
+    for a in 1..=4 {
+        let label = format!("actuator {a} torque rel. max error");
+        let n = checks
+            .iter()
+            .filter(|c| c.scenario == name && c.name == label)
+            .count();
+        assert_eq!(n, 1, "{label}");
+    }
+    assert!(
+        !checks
+            .iter()
+            .any(|c| c.scenario == name && c.name.starts_with("actuator 5")),
+        "four actuators, four effort slots"
+    );
+}
+
+/// `validate` on the `tests/data` scenarios `names` passes, with torque checks for every one;
+/// returns the run for further checks.
+fn validate_passes_on(names: &[&str]) -> pkm_harness::Validation {
     let opts = ValidateOptions {
         write: false,
         ..ValidateOptions::new(
@@ -206,6 +231,7 @@ fn validate_passes_on(names: &[&str]) {
             .count();
         assert!(n >= 3, "{s}: only {n} torque checks");
     }
+    v
 }
 
 #[test]

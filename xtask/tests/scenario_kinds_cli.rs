@@ -1,6 +1,7 @@
 //! The command line on scenarios with legs of other kinds: each bad input exits 2 with one
 //! `error:` line naming the file, the leg and the field, and writes no output; every command
-//! (`energy`, `simulate`, `collisions`, `torques`) runs a 3PRR and writes its files.
+//! (`energy`, `simulate`, `collisions`, `torques`) runs a 3PRR and writes its files; a leg with
+//! several actuated joints is refused the same way when its list is wrong.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -26,7 +27,6 @@ fn bundled(name: &str) -> String {
 
 #[test]
 fn bad_kind_input_exits_2_with_one_line_and_no_output_folder() {
-    let tmp = tempfile::tempdir().expect("tempdir");
     let prr = bundled("3prr");
     let cases: [(&str, String, &[&str]); 5] = [
         (
@@ -59,9 +59,17 @@ fn bad_kind_input_exits_2_with_one_line_and_no_output_folder() {
             &["legs[", "φ"],
         ),
     ];
+    assert_refused(&prr, &cases);
+}
+
+/// Each case `(file, text, needles)` — `base` edited — written to a temporary file and given to
+/// `validate`: exit 2, one `error:` line naming the file and containing every needle, and no
+/// output folder.
+fn assert_refused(base: &str, cases: &[(&str, String, &[&str])]) {
+    let tmp = tempfile::tempdir().expect("tempdir");
     let mut checked = 0;
-    for (file, text, needles) in &cases {
-        assert_ne!(text, &prr, "{file}: the edit took");
+    for (file, text, needles) in cases {
+        assert_ne!(text, base, "{file}: the edit took");
         let path = tmp.path().join(file);
         std::fs::write(&path, text).expect("write");
         let out = tmp.path().join(format!("out-{file}"));
@@ -233,4 +241,42 @@ fn a_3prr_out_of_its_stroke_exits_2_from_every_command_and_writes_nothing() {
         checked += 1;
     }
     assert_eq!(checked, outs.len());
+}
+
+/// A leg listing several actuated joints (`actuated_joints = [1, 2]`): a joint listed twice, a
+/// joint index beyond the leg's three, both `actuated_joint` and `actuated_joints`, and a
+/// passive leg with a list are each refused.
+#[test]
+fn bad_actuated_joints_exit_2_with_one_line_and_no_output_folder() {
+    let good = std::fs::read_to_string(workspace().join("tests/data/3rrr_elbow_actuated.toml"))
+        .expect("read the test scenario");
+    let list = "actuated_joints = [1, 2]";
+    assert_eq!(
+        good.matches(list).count(),
+        1,
+        "the scenario lists leg 1's joints once"
+    );
+    let cases: [(&str, String, &[&str]); 4] = [
+        (
+            "duplicate.toml",
+            good.replacen(list, "actuated_joints = [2, 2]", 1),
+            &["legs[0].actuated_joints", "joint 2 is listed twice"],
+        ),
+        (
+            "index.toml",
+            good.replacen(list, "actuated_joints = [1, 4]", 1),
+            &["legs[0].actuated_joints", "1, 2 or 3", "got 4"],
+        ),
+        (
+            "both.toml",
+            good.replacen(list, "actuated_joints = [1, 2]\nactuated_joint = 2", 1),
+            &["legs[0].actuated_joints", "not both"],
+        ),
+        (
+            "passive.toml",
+            good.replacen("actuated = true\n#", "actuated = false\n#", 1),
+            &["legs[0].actuated_joints", "actuated = false"],
+        ),
+    ];
+    assert_refused(&good, &cases);
 }
