@@ -4,7 +4,9 @@
 
 mod lagrange_support;
 
-use lagrange_support::{end_pose, guide_profile, guided_rrr, machine, motion, Rng};
+use lagrange_support::{
+    end_pose, guide_profile, guided_rrr, machine, motion, work_energy_residual, Rng,
+};
 use nalgebra::{Vector2, Vector3};
 use pkm_model::chain::GuideMotion;
 use pkm_model::lagrange;
@@ -41,18 +43,7 @@ fn work_energy_gap(model: &Mechanism, guided: bool, guide_work: bool, duration: 
             + lagrange::potential_energy(model, &s.positions.q);
         (power, energy)
     };
-    let h = duration / STEPS as f64;
-    let (p0, e0) = sample(0.0);
-    let (mut work, mut prev, mut gap, mut scale) = (0.0, p0, 0.0_f64, 0.0_f64);
-    for k in 1..=STEPS / 2 {
-        let (pm, _) = sample((2 * k - 1) as f64 * h);
-        let (p, e) = sample((2 * k) as f64 * h);
-        work += h / 3.0 * (prev + 4.0 * pm + p);
-        prev = p;
-        gap = gap.max((work - (e - e0)).abs());
-        scale = scale.max((e - e0).abs());
-    }
-    (gap / scale, scale)
+    work_energy_residual(duration, STEPS, sample)
 }
 
 /// Every kind, actuated at each of its three joints, with gravity: the actuators' work along a

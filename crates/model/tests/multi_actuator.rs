@@ -6,7 +6,7 @@
 
 mod lagrange_support;
 
-use lagrange_support::{end_pose, leg, machine, motion, Rng};
+use lagrange_support::{end_pose, leg, machine, motion, work_energy_residual, Rng};
 use nalgebra::{DMatrix, DVector, Vector2, Vector3};
 use pkm_model::chain;
 use pkm_model::error::Error;
@@ -124,7 +124,7 @@ const STEPS: usize = 1000;
 /// ([`energy::actuator_powers`], every actuator) and energies; and that largest `|ΔE|` (J).
 fn work_energy_gap(model: &Mechanism) -> (f64, f64) {
     let mut data = Data::new(model);
-    let mut sample = |t: f64| {
+    let sample = |t: f64| {
         let m = motion(Vector3::zeros(), end_pose(), 1.0, t);
         dynamics::inverse_dynamics(model, &mut data, &m).expect("general path");
         let p: Vec<f64> = energy::actuator_powers(model, &data).collect();
@@ -135,18 +135,7 @@ fn work_energy_gap(model: &Mechanism) -> (f64, f64) {
             + dynamics::potential_energy(model, &data, &m.pos);
         (p.iter().sum::<f64>(), e)
     };
-    let h = 1.0 / STEPS as f64;
-    let (p0, e0) = sample(0.0);
-    let (mut work, mut prev, mut gap, mut scale) = (0.0, p0, 0.0_f64, 0.0_f64);
-    for k in 1..=STEPS / 2 {
-        let (pm, _) = sample((2 * k - 1) as f64 * h);
-        let (p, e) = sample((2 * k) as f64 * h);
-        work += h / 3.0 * (prev + 4.0 * pm + p);
-        prev = p;
-        gap = gap.max((work - (e - e0)).abs());
-        scale = scale.max((e - e0).abs());
-    }
-    (gap / scale, scale)
+    work_energy_residual(1.0, STEPS, sample)
 }
 
 #[test]

@@ -141,46 +141,18 @@ fn fits_part(s: &mut Section, cmp: &PaperComparison) {
 /// section's checks.
 fn claims_part(s: &mut Section, cmp: &PaperComparison) {
     let primary = cmp.primary;
-    let show = |c: &paper::Claim| match &c.outcome {
-        Ok(ch) => format!("{} ({})", ch.verdict(), super::markdown::check_value(ch)),
-        Err(why) => format!("not evaluated: {why}"),
-    };
-    let primary_claims = cmp
-        .claims
-        .iter()
-        .find(|(a, _)| *a == primary)
-        .map(|(_, cs)| cs.as_slice())
-        .unwrap_or(&[]);
-    let defined: Vec<Vec<String>> = cmp
-        .paper_claims
-        .iter()
-        .enumerate()
-        .map(|(k, pc)| {
-            vec![
-                pc.statement.clone(),
-                pc.definition.quote.to_string(),
-                pc.definition.definition.to_string(),
-                show(pc),
-                primary_claims.get(k).map(show).unwrap_or_default(),
-            ]
-        })
-        .collect();
     s.text(format!(
         "The paper's qualitative claims: the paper's words, the test that decides each (one \
          definition, `pkm_agreement::paper::CLAIMS`, which the calibration uses too), and the \
          verdict on the paper's own table and on this run under the primary accounting `{}`:",
         primary.name()
     ));
-    let this_run = format!("this run, `{}`", primary.name());
-    s.text(table(
-        &[
-            "the paper's claim",
-            "the paper's words",
-            "decided by",
-            "on the paper's own table",
-            &this_run,
-        ],
-        &defined,
+    s.text(defined_claims_table(
+        &cmp.paper_claims,
+        &[(
+            format!("this run, `{}`", primary.name()),
+            primary_claims(cmp),
+        )],
     ));
     let rows: Vec<Vec<String>> = cmp
         .paper_claims
@@ -188,7 +160,11 @@ fn claims_part(s: &mut Section, cmp: &PaperComparison) {
         .enumerate()
         .map(|(k, pc)| {
             let mut row = vec![pc.definition.name.to_string()];
-            row.extend(cmp.claims.iter().map(|(_, cs)| show(&cs[k])));
+            row.extend(
+                cmp.claims
+                    .iter()
+                    .map(|(_, cs)| cs.get(k).map(show_claim).unwrap_or_default()),
+            );
             row
         })
         .collect();
@@ -641,52 +617,77 @@ fn fit_rows(comparison: &PaperComparison, accounting: Accounting) -> Vec<Vec<Str
 /// table, on the fitted machines and on the bundled guesses (each under its primary
 /// accounting).
 fn fitted_claims(s: &mut Section, base: &PaperComparison, fc: &PaperComparison) {
-    let show = |c: &paper::Claim| match &c.outcome {
-        Ok(ch) => format!("{} ({})", ch.verdict(), super::markdown::check_value(ch)),
-        Err(why) => format!("not evaluated: {why}"),
-    };
-    let of = |cmp: &PaperComparison| -> Vec<paper::Claim> {
-        cmp.claims
-            .iter()
-            .find(|(a, _)| *a == cmp.primary)
-            .map(|(_, cs)| cs.clone())
-            .unwrap_or_default()
-    };
-    let (fitted, guesses) = (of(fc), of(base));
-    let rows: Vec<Vec<String>> = fc
-        .paper_claims
-        .iter()
-        .enumerate()
-        .map(|(k, pc)| {
-            vec![
-                pc.statement.clone(),
-                pc.definition.quote.to_string(),
-                pc.definition.definition.to_string(),
-                show(pc),
-                fitted.get(k).map(show).unwrap_or_default(),
-                guesses.get(k).map(show).unwrap_or_default(),
-            ]
-        })
-        .collect();
     s.text(
         "The paper's qualitative claims: the paper's words, the test that decides each (one \
          definition, `pkm_agreement::paper::CLAIMS`, which the calibration uses too), and the \
          verdict on the paper's own table, on the fitted machines and on the bundled guesses. \
          HOLDS means the model reproduces the claim, DIFFERS that it does not:",
     );
-    let fitted_col = format!("fitted, `{}`", fc.primary.name());
-    let guesses_col = format!("bundled guesses, `{}`", base.primary.name());
-    s.text(table(
+    s.text(defined_claims_table(
+        &fc.paper_claims,
         &[
-            "the paper's claim",
-            "the paper's words",
-            "decided by",
-            "on the paper's own table",
-            &fitted_col,
-            &guesses_col,
+            (
+                format!("fitted, `{}`", fc.primary.name()),
+                primary_claims(fc),
+            ),
+            (
+                format!("bundled guesses, `{}`", base.primary.name()),
+                primary_claims(base),
+            ),
         ],
-        &rows,
     ));
+}
+
+/// A claim's verdict with its value, or why it was not evaluated.
+fn show_claim(c: &paper::Claim) -> String {
+    match &c.outcome {
+        Ok(ch) => format!("{} ({})", ch.verdict(), super::markdown::check_value(ch)),
+        Err(why) => format!("not evaluated: {why}"),
+    }
+}
+
+/// A comparison's claims under its primary accounting (empty when it has none).
+fn primary_claims(cmp: &PaperComparison) -> Vec<paper::Claim> {
+    cmp.claims
+        .iter()
+        .find(|(a, _)| *a == cmp.primary)
+        .map(|(_, cs)| cs.clone())
+        .unwrap_or_default()
+}
+
+/// The claims table: per claim of the paper's table, its statement, the paper's words, its
+/// definition and its verdict on the paper's own table, then one column per compared machine
+/// set (`(header, claims in the same order)`).
+fn defined_claims_table(
+    paper_claims: &[paper::Claim],
+    columns: &[(String, Vec<paper::Claim>)],
+) -> String {
+    let rows: Vec<Vec<String>> = paper_claims
+        .iter()
+        .enumerate()
+        .map(|(k, pc)| {
+            let mut row = vec![
+                pc.statement.clone(),
+                pc.definition.quote.to_string(),
+                pc.definition.definition.to_string(),
+                show_claim(pc),
+            ];
+            row.extend(
+                columns
+                    .iter()
+                    .map(|(_, cs)| cs.get(k).map(show_claim).unwrap_or_default()),
+            );
+            row
+        })
+        .collect();
+    let mut header = vec![
+        "the paper's claim",
+        "the paper's words",
+        "decided by",
+        "on the paper's own table",
+    ];
+    header.extend(columns.iter().map(|(h, _)| h.as_str()));
+    table(&header, &rows)
 }
 
 /// One machine's curves of the fitted comparison: per δ (or the one curve), φ (°), the fitted

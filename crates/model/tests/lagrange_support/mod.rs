@@ -173,3 +173,27 @@ impl Rng {
         }
     }
 }
+
+/// The work–energy residual along a motion of `duration` seconds: `sample(t)` gives the
+/// actuators' power (W) and the mechanical energy (J) at `t`; the work is integrated by
+/// Simpson's rule over `steps` (even) intervals. Returns the largest `|∫₀ᵗ P dt − (E(t) −
+/// E(0))|` at the even nodes relative to the largest `|E(t) − E(0)|`, and that largest energy
+/// change (J).
+pub fn work_energy_residual(
+    duration: f64,
+    steps: usize,
+    mut sample: impl FnMut(f64) -> (f64, f64),
+) -> (f64, f64) {
+    let h = duration / steps as f64;
+    let (p0, e0) = sample(0.0);
+    let (mut work, mut prev, mut gap, mut scale) = (0.0, p0, 0.0_f64, 0.0_f64);
+    for k in 1..=steps / 2 {
+        let (pm, _) = sample((2 * k - 1) as f64 * h);
+        let (p, e) = sample((2 * k) as f64 * h);
+        work += h / 3.0 * (prev + 4.0 * pm + p);
+        prev = p;
+        gap = gap.max((work - (e - e0)).abs());
+        scale = scale.max((e - e0).abs());
+    }
+    (gap / scale, scale)
+}
