@@ -606,6 +606,87 @@ fn penetration_depth_hand_solved_and_shortest() {
     assert!((depths[0] - 0.0).abs() < EPS && (depths[4] - 0.6).abs() < EPS);
 }
 
+/// Penetration depth of two rounded convex cores from their support functions alone (no
+/// separating axes): `min over unit n of h_P(n) + h_Q(−n) + r_P + r_Q`, the distance from the
+/// origin to the boundary of the grown Minkowski difference when it contains the origin. A grid
+/// of directions, then a ternary search around the best one (the minimum sits at a kink of the
+/// piecewise-sinusoidal sum, which the search brackets).
+fn support_depth(p: &Rounded, q: &Rounded) -> f64 {
+    let h = |s: &[Vector2<f64>], n: Vector2<f64>| {
+        s.iter()
+            .map(|x| x.dot(&n))
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let f = |a: f64| {
+        let n = v(a.cos(), a.sin());
+        h(p.core.points(), n) + h(q.core.points(), -n) + p.radius + q.radius
+    };
+    const GRID: usize = 20_000;
+    let step = std::f64::consts::TAU / GRID as f64;
+    let (mut best, mut at) = (f64::INFINITY, 0.0);
+    for k in 0..GRID {
+        let a = k as f64 * step;
+        if f(a) < best {
+            (best, at) = (f(a), a);
+        }
+    }
+    let (mut lo, mut hi) = (at - step, at + step);
+    for _ in 0..200 {
+        let (m1, m2) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+        if f(m1) < f(m2) {
+            hi = m2;
+        } else {
+            lo = m1;
+        }
+    }
+    best.min(f(0.5 * (lo + hi)))
+}
+
+/// The closed form's signed distance of overlapping shapes (separating axes on both cores'
+/// edge normals, `geometry::core_penetration`) is minus the depth the support functions give,
+/// over random capsules, rounded rectangles and rounded triangles (the platform's shape), many
+/// with overlapping cores: two independent formulations of the same depth.
+#[test]
+fn penetration_depth_equals_the_support_function_minimum() {
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut pt = |s: f64| v(s * (rnd() - 0.5), s * (rnd() - 0.5));
+    let mut shapes = Vec::new();
+    for k in 0..300 {
+        shapes.push(match k % 3 {
+            0 => Rounded::capsule(pt(0.6), pt(0.6), 0.01 + 0.03 * (k % 7) as f64 / 7.0),
+            1 => Rounded::rounded_rectangle(pt(0.6), pt(0.6), 0.04, 0.01, 0.005),
+            _ => Rounded::polygon(&[pt(0.3), pt(0.3), pt(0.3)], 0.02),
+        });
+    }
+    let (mut checked, mut cores_overlap, mut worst) = (0, 0, 0.0_f64);
+    for (a, b) in shapes.iter().zip(shapes.iter().skip(1)) {
+        if a.distance(b) > 0.0 {
+            continue;
+        }
+        let e = (a.signed_distance(b) + support_depth(a, b)).abs();
+        worst = worst.max(e);
+        checked += 1;
+        if pkm_harness::collision::geometry::core_distance(a.core.points(), b.core.points()) <= 0.0
+        {
+            cores_overlap += 1;
+        }
+    }
+    println!(
+        "{checked} overlapping pairs ({cores_overlap} with overlapping cores): worst {worst:e} m"
+    );
+    assert!(
+        checked >= 50 && cores_overlap >= 20,
+        "{checked}, {cores_overlap}"
+    );
+    assert!(worst < 1e-12, "worst difference {worst:e} m");
+}
+
 #[test]
 fn least_shared_weight_on_hand_made_graphs() {
     // A triangle of conflicts 0-1, 1-2, 0-2 weighted 3, 1, 2: two layers must leave one edge
