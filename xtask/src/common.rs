@@ -74,11 +74,25 @@ fn hidden(name: &str) -> bool {
     name.starts_with('.')
 }
 
-/// The bundled scenarios: every `scenarios/*.toml` (dot-files skipped), sorted by name.
+/// The repository's root folder (where the bundled `scenarios/`, `data/` and `reports/` are),
+/// as this command was built from.
+pub fn repository_root() -> PathBuf {
+    let xtask = Path::new(env!("CARGO_MANIFEST_DIR"));
+    xtask.parent().unwrap_or(xtask).to_path_buf()
+}
+
+/// The bundled scenarios: every `scenarios/*.toml` (dot-files skipped), sorted by name. The
+/// folder is read relative to the current folder, so the report names its files as
+/// `scenarios/…` on every machine; outside the repository the error says where it is.
 pub fn bundled() -> Result<Vec<PathBuf>> {
     let dir = Path::new("scenarios");
     let rd = std::fs::read_dir(dir).map_err(|e| {
-        anyhow::anyhow!("{}: cannot list the bundled scenarios: {e}", dir.display())
+        anyhow::anyhow!(
+            "{}: cannot list the bundled scenarios: {e} (run from the repository root, {}, or \
+             name the scenario files with --scenario)",
+            dir.display(),
+            repository_root().display()
+        )
     })?;
     let mut v: Vec<PathBuf> = rd
         .filter_map(|e| e.ok())
@@ -112,18 +126,31 @@ pub fn resolve(flag: &str, args: &[String]) -> Result<Vec<PathBuf>> {
                 Ok(m) if m.is_file() => out.push(p),
                 Ok(m) if m.is_dir() => bail!("{flag} {a}: is a folder, not a scenario file"),
                 Ok(_) => bail!("{flag} {a}: not a regular file (a device, FIFO or socket)"),
-                Err(_) => {
-                    let named = Path::new("scenarios").join(format!("{a}.toml"));
-                    if !a.contains(['/', '\\']) && named.is_file() {
-                        out.push(named);
-                    } else {
-                        bail!("{flag} {a}: no such file, and no bundled scenario of that name");
-                    }
-                }
+                Err(_) => out.push(bundled_named(flag, a)?),
             }
         }
     }
     Ok(out)
+}
+
+/// The bundled scenario named `name` (`3rrr`): `scenarios/<name>.toml` in the current folder,
+/// else in the repository's (so a bundled name works from any folder).
+fn bundled_named(flag: &str, name: &str) -> Result<PathBuf> {
+    let rel = Path::new("scenarios").join(format!("{name}.toml"));
+    let root = repository_root().join(&rel);
+    if name.contains(['/', '\\']) {
+        bail!("{flag} {name}: no such file");
+    }
+    if rel.is_file() {
+        return Ok(rel);
+    }
+    if root.is_file() {
+        return Ok(root);
+    }
+    bail!(
+        "{flag} {name}: no such file, and no bundled scenario of that name (in {})",
+        repository_root().join("scenarios").display()
+    )
 }
 
 /// Resolves one scenario argument that must name exactly one file: a path or a bundled

@@ -968,3 +968,27 @@ fn every_command_has_a_version() {
     }
     assert_eq!(seen, 10);
 }
+
+/// A bundled scenario's name resolves from any folder (the repository's `scenarios/`), and a
+/// run that needs the bundled folder itself says where the repository is.
+#[test]
+fn bundled_names_resolve_outside_the_repository() {
+    let tmp = tempfile::tempdir().expect("temp folder");
+    let dir = tmp.path();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_xtask"))
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .expect("xtask runs")
+    };
+    let o = run(&["export-mjcf", "--scenario", "3rrr", "--out", "3rrr.xml"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let xml = std::fs::read_to_string(dir.join("3rrr.xml")).expect("written where asked");
+    assert!(xml.contains("<mujoco"), "an MJCF file");
+    let o = run(&["validate", "--quiet", "--out", "rep"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(err.contains("run from the repository root"), "{err}");
+    assert!(!dir.join("rep").exists(), "nothing written");
+}
