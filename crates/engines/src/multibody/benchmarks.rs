@@ -10,7 +10,7 @@
 //! * [`pendulum`] — a rigid pendulum on a ground revolute (IFToMM A01, simple pendulum).
 //! * [`four_bar`] — the N-four-bar chain (IFToMM A02).
 
-use super::{Body, Point, Revolute, Spring, System, Torque};
+use super::{Body, Joint, Point, Spring, System, Torque};
 use nalgebra::Vector2;
 
 /// The parameters of Andrews' squeezing mechanism (SI units), names as in the test set.
@@ -196,11 +196,7 @@ pub fn andrews(p: &AndrewsParameters, q: &[f64; 7]) -> System {
             )
         })
         .collect();
-    let joint = |name: &str, a: Point, b: Point| Revolute {
-        name: name.into(),
-        a,
-        b,
-    };
+    let joint = Joint::revolute;
     let joints = vec![
         joint(
             "O (ground-1)",
@@ -263,11 +259,11 @@ pub fn pendulum(mass: f64, com: f64, inertia: f64, angle: f64, g: f64) -> System
             Vector2::zeros(),
             angle,
         )],
-        joints: vec![Revolute {
-            name: "O (ground pivot)".into(),
-            a: Point::ground(0.0, 0.0),
-            b: Point::on(0, 0.0, 0.0),
-        }],
+        joints: vec![Joint::revolute(
+            "O (ground pivot)",
+            Point::ground(0.0, 0.0),
+            Point::on(0, 0.0, 0.0),
+        )],
         springs: Vec::new(),
         torques: Vec::new(),
         gravity: Vector2::new(0.0, -g),
@@ -313,24 +309,24 @@ pub fn four_bar(n: usize, length: f64, mass: f64, angle: f64, rate: f64, g: f64)
     }
     let mut joints = Vec::with_capacity(3 * n + 1);
     for k in 0..=n {
-        joints.push(Revolute {
-            name: format!("ground-crank {k}"),
-            a: Point::ground(k as f64 * length, 0.0),
-            b: Point::on(k, 0.0, 0.0),
-        });
+        joints.push(Joint::revolute(
+            format!("ground-crank {k}"),
+            Point::ground(k as f64 * length, 0.0),
+            Point::on(k, 0.0, 0.0),
+        ));
     }
     for k in 0..n {
         let c = n + 1 + k;
-        joints.push(Revolute {
-            name: format!("crank {k}-coupler {}", k + 1),
-            a: Point::on(k, length, 0.0),
-            b: Point::on(c, 0.0, 0.0),
-        });
-        joints.push(Revolute {
-            name: format!("coupler {}-crank {}", k + 1, k + 1),
-            a: Point::on(c, length, 0.0),
-            b: Point::on(k + 1, length, 0.0),
-        });
+        joints.push(Joint::revolute(
+            format!("crank {k}-coupler {}", k + 1),
+            Point::on(k, length, 0.0),
+            Point::on(c, 0.0, 0.0),
+        ));
+        joints.push(Joint::revolute(
+            format!("coupler {}-crank {}", k + 1, k + 1),
+            Point::on(c, length, 0.0),
+            Point::on(k + 1, length, 0.0),
+        ));
     }
     System {
         name: format!("{n}-four-bar"),

@@ -8,15 +8,22 @@
 //! explicit (their force at `t_n` acts over the step `t_n → t_{n+1}`), like the torques the
 //! harness feeds to its open-loop runs.
 
-use super::{check, Body, Motion, Point, Sample, Settings, System};
+use super::{check, Body, Joint, JointKind, Motion, Point, Sample, Settings, System};
 use nalgebra::Vector2;
 use pkm_model::error::Error;
 use rapier2d_f64::prelude::*;
 
-/// The Rapier model of a system.
-struct World {
-    world: PhysicsWorld,
-    handles: Vec<RigidBodyHandle>,
+/// The Rapier model of a [`System`]: the world and the handles of its bodies and joints, by
+/// their index in [`System::bodies`] and [`System::joints`].
+pub struct Model {
+    /// The Rapier world (integration parameters and gravity set).
+    pub world: PhysicsWorld,
+    /// The fixed ground body.
+    pub ground: RigidBodyHandle,
+    /// Body `i`'s rigid body.
+    pub bodies: Vec<RigidBodyHandle>,
+    /// Joint `j`'s impulse joint.
+    pub joints: Vec<ImpulseJointHandle>,
 }
 
 fn v(x: Vector2<f64>) -> Vector {
@@ -34,15 +41,22 @@ fn wrap_pi(a: f64) -> f64 {
     }
 }
 
-/// Builds the Rapier world at the system's initial poses, with centre-of-mass velocities
-/// `com_velocities` and angular velocities `angular`, stepping `dt` per step.
-fn build(
+/// Builds the Rapier model of `system` at its initial poses, stepping `dt` per step with the
+/// solver settings of `settings` (its `dt` and `half_step_start` are not used here): the
+/// ground first, then one dynamic body per body in list order (mass properties given
+/// directly, gravity scale, never sleeping, centre-of-mass velocity `com_velocities[i]` and
+/// angular velocity `angular[i]`, zero where missing), then one impulse joint per joint in
+/// list order (its motor `ForceBased`). Rapier's results depend on that order and on every
+/// bit of the initial state, so callers pass their velocities as they computed them.
+///
+/// The system is taken as given: run [`check`] first on a system a user wrote.
+pub fn model(
     system: &System,
     settings: &Settings,
     dt: f64,
     com_velocities: &[Vector2<f64>],
     angular: &[f64],
-) -> World {
+) -> Model {
     let mut world = PhysicsWorld::new();
     world.gravity = v(system.gravity);
     {
@@ -54,37 +68,94 @@ fn build(
         p.warmstart_joints = settings.warmstart;
     }
     let ground = world.bodies.insert(RigidBodyBuilder::fixed().build());
-    let mut handles = Vec::with_capacity(system.bodies.len());
+    let mut bodies = Vec::with_capacity(system.bodies.len());
     for (i, b) in system.bodies.iter().enumerate() {
         let rb = RigidBodyBuilder::dynamic()
             .translation(v(b.position))
             .rotation(b.angle)
             .additional_mass_properties(MassProperties::new(v(b.com), b.mass, b.inertia))
+            .gravity_scale(b.gravity_scale)
             .can_sleep(false)
             .build();
         let h = world.bodies.insert(rb);
         let body = &mut world.bodies[h];
-        body.set_linvel(v(com_velocities[i]), false);
-        body.set_angvel(angular[i], false);
-        handles.push(h);
+        body.set_linvel(v(com_velocities.get(i).copied().unwrap_or_default()), false);
+        body.set_angvel(angular.get(i).copied().unwrap_or_default(), false);
+        bodies.push(h);
     }
-    let handle = |p: &Point| p.body.map_or(ground, |b| handles[b]);
-    for r in &system.joints {
-        let joint = RevoluteJointBuilder::new()
-            .local_anchor1(v(r.a.local))
-            .local_anchor2(v(r.b.local))
-            .build();
-        world
-            .impulse_joints
-            .insert(handle(&r.a), handle(&r.b), joint, true);
+    let handle = |p: &Point| p.body.map_or(ground, |b| bodies[b]);
+    let joints = system
+        .joints
+        .iter()
+        .map(|j| {
+            world
+                .impulse_joints
+                .insert(handle(&j.a), handle(&j.b), rapier_joint(j), true)
+        })
+        .collect();
+    Model {
+        world,
+        ground,
+        bodies,
+        joints,
     }
-    World { world, handles }
 }
 
-impl World {
+/// The Rapier joint of `j`: anchors, a prismatic joint's axes, the motor.
+fn rapier_joint(j: &Joint) -> GenericJoint {
+    match j.kind {
+        JointKind::Revolute => {
+            let mut jb = RevoluteJointBuilder::new()
+                .local_anchor1(v(j.a.local))
+                .local_anchor2(v(j.b.local));
+            if let Some(m) = j.motor {
+                jb = jb.motor_model(MotorModel::ForceBased).motor_position(
+                    m.target,
+                    m.stiffness,
+                    m.damping,
+                );
+            }
+            jb.build().into()
+        }
+        JointKind::Prismatic { axis1, axis2 } => {
+            let mut jb = PrismaticJointBuilder::new(v(axis1))
+                .local_axis2(v(axis2))
+                .local_anchor1(v(j.a.local))
+                .local_anchor2(v(j.b.local));
+            if let Some(m) = j.motor {
+                jb = jb.motor_model(MotorModel::ForceBased).motor_position(
+                    m.target,
+                    m.stiffness,
+                    m.damping,
+                );
+            }
+            jb.build().into()
+        }
+    }
+}
+
+/// The Rapier axis a joint's motor drives.
+fn motor_axis(kind: JointKind) -> JointAxis {
+    match kind {
+        JointKind::Revolute => JointAxis::AngX,
+        JointKind::Prismatic { .. } => JointAxis::LinX,
+    }
+}
+
+impl Model {
+    /// The effort joint `j`'s motor applied to body 2 during the last step of length `dt`
+    /// (one substep): `−impulse / dt`, a torque (N·m) on a revolute, a force along the axis
+    /// (N) on a prismatic joint; `None` for a joint without a motor or an index out of range.
+    pub fn motor_effort(&self, system: &System, j: usize, dt: f64) -> Option<f64> {
+        let joint = system.joints.get(j)?;
+        joint.motor?;
+        let rj = self.world.impulse_joints.get(*self.joints.get(j)?)?;
+        Some(-rj.data.motors[motor_axis(joint.kind) as usize].impulse / dt)
+    }
+
     /// Pose (origin, angle in (−π, π]) of body `i`.
-    fn pose(&self, i: usize) -> (Vector2<f64>, f64) {
-        let p = self.world.bodies[self.handles[i]].position();
+    pub fn pose(&self, i: usize) -> (Vector2<f64>, f64) {
+        let p = self.world.bodies[self.bodies[i]].position();
         (
             Vector2::new(p.translation.x, p.translation.y),
             p.rotation.angle(),
@@ -102,13 +173,21 @@ impl World {
         }
     }
 
+    /// World direction of `axis`, given in the frame of `p`'s body.
+    fn direction(&self, p: &Point, axis: Vector2<f64>) -> Vector2<f64> {
+        match p.body {
+            None => axis,
+            Some(i) => Body::point_at(Vector2::zeros(), self.pose(i).1, axis),
+        }
+    }
+
     /// Sets every body's applied force and torque for the next step: springs at the current
     /// positions, constant torques.
     fn apply_forces(&mut self, system: &System) {
-        let n = self.handles.len();
+        let n = self.bodies.len();
         let mut force = vec![Vector2::zeros(); n];
         let mut torque = vec![0.0; n];
-        let mut push = |w: &World, p: &Point, f: Vector2<f64>, at: Vector2<f64>| {
+        let mut push = |w: &Model, p: &Point, f: Vector2<f64>, at: Vector2<f64>| {
             if let Some(i) = p.body {
                 let (o, a) = w.pose(i);
                 let r = at - Body::point_at(o, a, system.bodies[i].com);
@@ -135,7 +214,7 @@ impl World {
                 torque[r] -= t.torque;
             }
         }
-        for (i, h) in self.handles.iter().enumerate() {
+        for (i, h) in self.bodies.iter().enumerate() {
             let b = &mut self.world.bodies[*h];
             b.reset_forces(false);
             b.reset_torques(false);
@@ -144,12 +223,22 @@ impl World {
         }
     }
 
-    /// Largest distance between the two points of any joint (m).
+    /// Largest gap of any joint (m): the distance between its two points, only its part across
+    /// the axis for a prismatic joint.
     fn max_gap(&self, system: &System) -> f64 {
         system
             .joints
             .iter()
-            .map(|r| (self.point(&r.a) - self.point(&r.b)).norm())
+            .map(|r| {
+                let d = self.point(&r.b) - self.point(&r.a);
+                match r.axis() {
+                    None => d.norm(),
+                    Some(axis) => {
+                        let u = self.direction(&r.a, axis).normalize();
+                        (d - u * d.dot(&u)).norm()
+                    }
+                }
+            })
             .fold(0.0, |m: f64, g| if g.is_nan() || g > m { g } else { m })
     }
 }
@@ -163,12 +252,12 @@ fn start_velocities(system: &System, settings: &Settings) -> (Vec<Vector2<f64>>,
     if !settings.half_step_start {
         return (v0, w0);
     }
-    let mut half = build(system, settings, 0.5 * settings.dt, &v0, &w0);
+    let mut half = model(system, settings, 0.5 * settings.dt, &v0, &w0);
     half.apply_forces(system);
     half.world.step();
     let mut v = Vec::with_capacity(v0.len());
     let mut w = Vec::with_capacity(w0.len());
-    for (i, h) in half.handles.iter().enumerate() {
+    for (i, h) in half.bodies.iter().enumerate() {
         let b = &half.world.bodies[*h];
         let lv = b.linvel();
         v.push(v0[i] * 2.0 - Vector2::new(lv.x, lv.y));
@@ -216,9 +305,9 @@ pub fn simulate(
     let steps = steps as usize;
     let every = every.max(1);
     let (v0, w0) = start_velocities(system, settings);
-    let mut rig = build(system, settings, settings.dt, &v0, &w0);
+    let mut rig = model(system, settings, settings.dt, &v0, &w0);
     let mut angles: Vec<f64> = system.bodies.iter().map(|b| b.angle).collect();
-    let sample = |rig: &World, angles: &[f64], k: usize| Sample {
+    let sample = |rig: &Model, angles: &[f64], k: usize| Sample {
         time: k as f64 * settings.dt,
         positions: (0..angles.len()).map(|i| rig.pose(i).0).collect(),
         angles: angles.to_vec(),

@@ -2,11 +2,14 @@
 //! settings the harness uses for its mechanisms, to certify the engine on public benchmarks.
 //!
 //! * [`System`] — plain data: rigid bodies (mass, rotary inertia about the centre of mass,
-//!   initial pose and velocity), revolute joints between two bodies or a body and the ground,
-//!   point-to-point springs, constant applied torques and gravity;
-//! * [`build`] — the Rapier model of a [`System`] and the run ([`simulate`]): one rigid body per
-//!   body, one impulse joint per revolute, the springs and torques applied as forces before
-//!   every step; out come the body poses over time ([`Motion`]);
+//!   initial pose and velocity, gravity scale), revolute and prismatic joints between two
+//!   bodies or a body and the ground, each optionally driven by a position motor
+//!   ([`joint`]), point-to-point springs, constant applied torques and gravity;
+//! * [`build`] — the Rapier model of a [`System`] ([`build::model`], the one path every Rapier
+//!   model of the crate takes: these benchmarks and the mechanism rigs of
+//!   [`crate::simulation`]) and the run ([`simulate`]): one rigid body per body, one impulse
+//!   joint per joint, the springs and torques applied as forces before every step; out come
+//!   the body poses over time ([`Motion`]);
 //! * [`benchmarks`] — the systems of the public benchmarks (Andrews' squeezing mechanism, the
 //!   simple pendulum, the N-four-bar) with their geometry derived from the published
 //!   formulations.
@@ -17,8 +20,10 @@
 
 pub mod benchmarks;
 pub mod build;
+pub mod joint;
 
-pub use build::simulate;
+pub use build::{model, simulate, Model};
+pub use joint::{Joint, JointKind, Motor};
 
 use nalgebra::Vector2;
 use pkm_model::error::Error;
@@ -44,6 +49,9 @@ pub struct Body {
     pub velocity: Vector2<f64>,
     /// Initial angular velocity (rad/s).
     pub angular_velocity: f64,
+    /// The fraction of [`System::gravity`] that acts on the body (1 for a body with weight, 0
+    /// for a weightless one), finite.
+    pub gravity_scale: f64,
 }
 
 impl Body {
@@ -65,7 +73,15 @@ impl Body {
             angle,
             velocity: Vector2::zeros(),
             angular_velocity: 0.0,
+            gravity_scale: 1.0,
         }
+    }
+
+    /// The body with [`Body::gravity_scale`] `scale`.
+    #[must_use]
+    pub fn gravity_scale(mut self, scale: f64) -> Self {
+        self.gravity_scale = scale;
+        self
     }
 
     /// The world position of the body-frame point `p` at pose (`origin`, `angle`).
@@ -108,17 +124,6 @@ impl Point {
     }
 }
 
-/// A revolute joint: the two points coincide.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Revolute {
-    /// Name used in errors and outputs.
-    pub name: String,
-    /// First point (at least one of the two must be on a body).
-    pub a: Point,
-    /// Second point.
-    pub b: Point,
-}
-
 /// A linear point-to-point spring: the force on `b` is `−k (L − L₀) u`, `u` the unit vector
 /// from `a` to `b`, `L` their distance; `a` gets the opposite force.
 #[derive(Clone, Debug, PartialEq)]
@@ -151,8 +156,8 @@ pub struct System {
     pub name: String,
     /// The rigid bodies.
     pub bodies: Vec<Body>,
-    /// Revolute joints (closed loops allowed).
-    pub joints: Vec<Revolute>,
+    /// Joints (closed loops allowed), inserted into Rapier in this order.
+    pub joints: Vec<Joint>,
     /// Springs.
     pub springs: Vec<Spring>,
     /// Applied torques.
@@ -228,7 +233,8 @@ pub struct Motion {
     pub steps: usize,
     /// Samples at `t₀` and every `every` steps, always including the last step.
     pub samples: Vec<Sample>,
-    /// Largest joint gap (distance between the two points of a revolute) over all samples (m).
+    /// Largest joint gap over all samples (m): the distance between the two points of a
+    /// revolute, its part across the axis for a prismatic joint.
     pub max_gap: f64,
 }
 
@@ -244,7 +250,8 @@ fn invalid(system: &System, field: String, reason: impl Into<String>) -> Error {
 }
 
 /// Checks a system for values Rapier cannot take (non-positive or non-finite mass or inertia,
-/// joints naming missing bodies or only the ground, negative stiffness).
+/// joints naming missing bodies or only the ground, a zero or non-finite prismatic axis, a
+/// motor with a non-finite target or negative stiffness or damping, negative stiffness).
 pub fn check(system: &System) -> Result<(), Error> {
     if system.bodies.is_empty() {
         return Err(invalid(system, "bodies".into(), "no bodies"));
@@ -279,12 +286,13 @@ fn check_bodies(system: &System) -> Result<(), Error> {
             .iter()
             .all(|v| v.iter().all(|x| x.is_finite()))
             && b.angle.is_finite()
-            && b.angular_velocity.is_finite();
+            && b.angular_velocity.is_finite()
+            && b.gravity_scale.is_finite();
         if !finite {
             return Err(invalid(
                 system,
                 format!("bodies[{i}] ({})", b.name),
-                "pose, velocity and centre of mass must be finite",
+                "pose, velocity, centre of mass and gravity scale must be finite",
             ));
         }
     }
@@ -312,6 +320,7 @@ fn check_connections(system: &System) -> Result<(), Error> {
                 "both points are on the same body (or both on the ground)",
             ));
         }
+        check_joint(system, j, r)?;
     }
     for (s, sp) in system.springs.iter().enumerate() {
         let ok = point_ok(&sp.a)
@@ -326,6 +335,35 @@ fn check_connections(system: &System) -> Result<(), Error> {
                 system,
                 format!("springs[{s}]"),
                 "needs two points on different bodies and finite non-negative stiffness and rest length",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A joint's prismatic axes and motor.
+fn check_joint(system: &System, j: usize, r: &Joint) -> Result<(), Error> {
+    if let JointKind::Prismatic { axis1, axis2 } = r.kind {
+        let ok = |a: Vector2<f64>| a.iter().all(|x| x.is_finite()) && a.norm() > 0.0;
+        if !(ok(axis1) && ok(axis2)) {
+            return Err(invalid(
+                system,
+                format!("joints[{j}] ({}).kind", r.name),
+                "a prismatic axis must be finite and non-zero",
+            ));
+        }
+    }
+    if let Some(m) = r.motor {
+        let ok = m.target.is_finite()
+            && m.stiffness >= 0.0
+            && m.stiffness.is_finite()
+            && m.damping >= 0.0
+            && m.damping.is_finite();
+        if !ok {
+            return Err(invalid(
+                system,
+                format!("joints[{j}] ({}).motor", r.name),
+                "needs a finite target and finite non-negative stiffness and damping",
             ));
         }
     }

@@ -12,6 +12,8 @@
 //! * one substep, `num_internal_stabilization_iterations = 0` (it adds an O(dt) torque error),
 //!   gravity set explicitly (Rapier's default is (0, −9.81)).
 
+use crate::multibody::{self, Motor, Point, System};
+use nalgebra::Vector2;
 use pkm_model::data::Data;
 use pkm_model::mechanism::{perp, Mechanism};
 use pkm_scenario::SimulationSpec;
@@ -95,25 +97,149 @@ pub(crate) fn wrap_pi(a: f64) -> f64 {
     x
 }
 
-/// A dynamic body at `origin` (m) turned by `angle` (rad), with its mass (kg), centre of mass
-/// `com` (body frame, m) and inertia about it (kg·m²) given directly, never sleeping.
-pub(crate) fn dynamic_body(
-    world: &mut PhysicsWorld,
-    origin: Vector,
-    angle: f64,
-    com: Vector,
-    mass: f64,
-    inertia: f64,
-    gravity_scale: f64,
-) -> RigidBodyHandle {
-    let rb = RigidBodyBuilder::dynamic()
-        .translation(origin)
-        .rotation(angle)
-        .additional_mass_properties(MassProperties::new(com, mass, inertia))
-        .gravity_scale(gravity_scale)
-        .can_sleep(false)
-        .build();
-    world.bodies.insert(rb)
+/// A rig as a [`multibody::System`] under construction, with the velocities its bodies start
+/// with, as the rig computes them (centre-of-mass velocity and angular velocity, passed to
+/// Rapier bit for bit).
+pub(crate) struct Plan {
+    pub system: System,
+    com_velocities: Vec<Vector2<f64>>,
+    angular: Vec<f64>,
+}
+
+impl Plan {
+    /// An empty description under the mechanism's gravity.
+    pub(crate) fn new(model: &Mechanism) -> Plan {
+        Plan {
+            system: System {
+                name: "rig".into(),
+                bodies: Vec::new(),
+                joints: Vec::new(),
+                springs: Vec::new(),
+                torques: Vec::new(),
+                gravity: model.gravity,
+            },
+            com_velocities: Vec::new(),
+            angular: Vec::new(),
+        }
+    }
+
+    /// Adds `body` moving with centre-of-mass velocity `vc` (m/s) and angular velocity `w`
+    /// (rad/s); returns its index.
+    pub(crate) fn body(&mut self, body: multibody::Body, vc: Vector2<f64>, w: f64) -> usize {
+        self.system.bodies.push(body);
+        self.com_velocities.push(vc);
+        self.angular.push(w);
+        self.system.bodies.len() - 1
+    }
+
+    /// Adds `joint`; returns its index.
+    pub(crate) fn joint(&mut self, joint: multibody::Joint) -> usize {
+        self.system.joints.push(joint);
+        self.system.joints.len() - 1
+    }
+
+    /// The platform body at `pose`, moving with the twist `vel` (index 0 when added first).
+    pub(crate) fn platform(
+        &mut self,
+        model: &Mechanism,
+        pose: &nalgebra::Vector3<f64>,
+        vel: &nalgebra::Vector3<f64>,
+    ) -> usize {
+        let pf = &model.platform;
+        let (s, c) = pose.z.sin_cos();
+        let rg = Vector2::new(c * pf.com.x - s * pf.com.y, s * pf.com.x + c * pf.com.y);
+        let vc = Vector2::new(vel.x, vel.y) + perp(rg) * vel.z;
+        let body = multibody::Body::at_rest(
+            "platform",
+            pf.mass,
+            pf.inertia,
+            pf.com,
+            Vector2::new(pose.x, pose.y),
+            pose.z,
+        );
+        self.body(body, vc, vel.z)
+    }
+
+    /// Builds the Rapier model ([`multibody::model`]) with the run's integration parameters:
+    /// the rig with every body (their masses and inertias kept for the kinetic energy) and
+    /// every joint's gap (named as its joint, across the axis of a prismatic joint), no legs
+    /// yet, and the body and joint handles by index.
+    pub(crate) fn build(
+        self,
+        spec: &SimulationSpec,
+        dt: f64,
+        pgs: usize,
+    ) -> (Rig, Vec<RigidBodyHandle>, Vec<ImpulseJointHandle>) {
+        let settings = multibody::Settings {
+            dt,
+            pgs_iterations: pgs,
+            substeps: 1,
+            warmstart: spec.warmstart,
+            half_step_start: false,
+        };
+        let m = multibody::model(
+            &self.system,
+            &settings,
+            dt,
+            &self.com_velocities,
+            &self.angular,
+        );
+        let bodies = self
+            .system
+            .bodies
+            .iter()
+            .zip(&m.bodies)
+            .map(|(b, &handle)| Body {
+                handle,
+                mass: b.mass,
+                inertia: b.inertia,
+            })
+            .collect();
+        let gaps = self
+            .system
+            .joints
+            .iter()
+            .zip(&m.joints)
+            .map(|(j, &handle)| GapJoint {
+                handle,
+                name: j.name.clone(),
+                axis: j.axis().map(v),
+            })
+            .collect();
+        let rig = Rig {
+            world: m.world,
+            legs: Vec::new(),
+            platform: m.bodies[0],
+            bodies,
+            gaps,
+        };
+        (rig, m.bodies, m.joints)
+    }
+}
+
+/// A leg's bodies and joints by their index in a [`Plan`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LegPlan {
+    pub slider: Option<usize>,
+    pub guide_joint: Option<usize>,
+    pub guide_dir: Vector,
+    pub proximal: usize,
+    pub distal: usize,
+    pub base_joint: usize,
+}
+
+impl LegPlan {
+    /// The leg's Rapier handles.
+    pub(crate) fn rig(&self, bodies: &[RigidBodyHandle], joints: &[ImpulseJointHandle]) -> LegRig {
+        LegRig {
+            slider: self.slider.map(|k| bodies[k]),
+            guide_joint: self.guide_joint.map(|k| joints[k]),
+            guide_dir: self.guide_dir,
+            proximal: bodies[self.proximal],
+            distal: bodies[self.distal],
+            base_joint: joints[self.base_joint],
+        }
+    }
 }
 
 /// What [`build`] builds a rig at, besides the mechanism.
@@ -137,141 +263,71 @@ pub(crate) struct RigSetup<'a> {
     pub actuation: &'a [Actuation],
 }
 
-/// Builds the rig of `model` at `setup`: one rigid body per link, slider and the platform,
-/// the impulse joints that close the loops, motors at their initial targets.
+/// Builds the rig of `model` at `setup`: the mechanism as a [`multibody::System`] (the
+/// platform, then every leg's slider, proximal and distal link; every leg's guide, base,
+/// elbow and platform joint), motors at their initial targets, built by
+/// [`multibody::model`].
 pub(crate) fn build(model: &Mechanism, setup: &RigSetup) -> Rig {
-    let mut world = physics_world(model, setup.spec, setup.dt, setup.pgs_iterations);
-    let ground = world.bodies.insert(RigidBodyBuilder::fixed().build());
-    let platform = add_platform(&mut world, model, &setup.pose, &setup.vel);
-    let mut rig = Rig {
-        world,
-        legs: Vec::with_capacity(model.n_legs()),
-        platform: platform.handle,
-        bodies: vec![platform],
-        gaps: Vec::new(),
-    };
-    for i in 0..model.n_legs() {
-        let act = setup.actuation.get(i).copied().unwrap_or(Actuation::Free);
-        add_leg(&mut rig, model, setup, ground, i, act);
-    }
+    let mut plan = Plan::new(model);
+    plan.platform(model, &setup.pose, &setup.vel);
+    let legs: Vec<LegPlan> = (0..model.n_legs())
+        .map(|i| {
+            let act = setup.actuation.get(i).copied().unwrap_or(Actuation::Free);
+            add_leg(&mut plan, model, setup, i, act)
+        })
+        .collect();
+    let (mut rig, bodies, joints) = plan.build(setup.spec, setup.dt, setup.pgs_iterations);
+    rig.legs = legs.iter().map(|l| l.rig(&bodies, &joints)).collect();
     rig
 }
 
-/// An empty world with the run's integration parameters and the mechanism's gravity.
-pub(crate) fn physics_world(
-    model: &Mechanism,
-    spec: &SimulationSpec,
-    dt: f64,
-    pgs: usize,
-) -> PhysicsWorld {
-    let mut world = PhysicsWorld::new();
-    world.gravity = v(model.gravity);
-    let p = &mut world.integration_parameters;
-    p.dt = dt;
-    p.num_solver_iterations = 1;
-    p.num_internal_pgs_iterations = pgs;
-    p.num_internal_stabilization_iterations = 0;
-    p.warmstart_joints = spec.warmstart;
-    world
-}
-
-/// The platform body at `pose`, moving with the twist `vel`.
-pub(crate) fn add_platform(
-    world: &mut PhysicsWorld,
-    model: &Mechanism,
-    pose: &nalgebra::Vector3<f64>,
-    vel: &nalgebra::Vector3<f64>,
-) -> Body {
-    let pf = &model.platform;
-    let platform = dynamic_body(
-        world,
-        Vector::new(pose.x, pose.y),
-        pose.z,
-        v(pf.com),
-        pf.mass,
-        pf.inertia,
-        1.0,
-    );
-    let (s, c) = pose.z.sin_cos();
-    let rg = nalgebra::Vector2::new(c * pf.com.x - s * pf.com.y, s * pf.com.x + c * pf.com.y);
-    let vc = nalgebra::Vector2::new(vel.x, vel.y) + perp(rg) * vel.z;
-    let b = &mut world.bodies[platform];
-    b.set_linvel(v(vc), false);
-    b.set_angvel(vel.z, false);
-    Body {
-        handle: platform,
-        mass: pf.mass,
-        inertia: pf.inertia,
-    }
-}
-
-/// Where a leg's base revolute sits: its parent body, the anchor in the parent's frame, and
-/// the guide's slider, prismatic joint and direction (a (P)RRR leg only).
+/// Where a leg's base revolute sits: its parent body (`None`: the ground), the anchor in the
+/// parent's frame, and the guide's prismatic joint (a (P)RRR leg only).
 struct Base {
-    parent: RigidBodyHandle,
-    anchor: Vector,
-    slider: Option<RigidBodyHandle>,
-    guide_joint: Option<ImpulseJointHandle>,
-    guide_dir: Vector,
+    parent: Option<usize>,
+    anchor: Vector2<f64>,
+    guide_joint: Option<usize>,
 }
 
 /// Leg `i`'s base: the ground at `A_i`, or a weightless slider on a prismatic joint held at
 /// the guide offset δ by a position motor.
-fn add_base(
-    rig: &mut Rig,
-    model: &Mechanism,
-    setup: &RigSetup,
-    ground: RigidBodyHandle,
-    i: usize,
-) -> Base {
+fn add_base(plan: &mut Plan, model: &Mechanism, setup: &RigSetup, i: usize) -> Base {
     let leg = &model.legs[i];
     let st = &setup.data.legs[i];
     let p = &leg.proximal;
     let Some(g) = &leg.guide else {
         return Base {
-            parent: ground,
-            anchor: v(st.base),
-            slider: None,
+            parent: None,
+            anchor: st.base,
             guide_joint: None,
-            guide_dir: Vector::ZERO,
         };
     };
     let spec = setup.spec;
     let m = spec.slider_mass.unwrap_or(p.mass);
     let inertia = spec.slider_inertia.unwrap_or(p.inertia);
     // Weightless: the analytic guide force has no slider (it does not move).
-    let s = dynamic_body(
-        &mut rig.world,
-        v(st.base),
-        0.0,
-        Vector::ZERO,
+    let slider = multibody::Body::at_rest(
+        format!("leg {} slider", i + 1),
         m,
         inertia,
+        Vector2::zeros(),
+        st.base,
         0.0,
-    );
-    rig.bodies.push(Body {
-        handle: s,
-        mass: m,
-        inertia,
-    });
-    let joint = PrismaticJointBuilder::new(v(g.direction))
-        .local_anchor1(v(leg.base))
-        .local_anchor2(Vector::ZERO)
-        .motor_model(MotorModel::ForceBased)
-        .motor_position(g.offset, spec.motor_stiffness, 0.0)
-        .build();
-    let h = rig.world.impulse_joints.insert(ground, s, joint, true);
-    rig.gaps.push(GapJoint {
-        handle: h,
-        name: format!("guide {} (ground–slider)", i + 1),
-        axis: Some(v(g.direction)),
-    });
+    )
+    .gravity_scale(0.0);
+    let s = plan.body(slider, Vector2::zeros(), 0.0);
+    let joint = multibody::Joint::prismatic(
+        format!("guide {} (ground–slider)", i + 1),
+        Point::ground(leg.base.x, leg.base.y),
+        Point::on(s, 0.0, 0.0),
+        g.direction,
+    )
+    .with_motor(Motor::position(g.offset, spec.motor_stiffness));
+    let h = plan.joint(joint);
     Base {
-        parent: s,
-        anchor: Vector::ZERO,
-        slider: Some(s),
+        parent: Some(s),
+        anchor: Vector2::zeros(),
         guide_joint: Some(h),
-        guide_dir: v(g.direction),
     }
 }
 
@@ -279,123 +335,76 @@ fn add_base(
 /// included), the base revolute (a position motor at θ_i for [`Actuation::Position`]), the
 /// elbow `M_i` and the platform revolute `B_i`.
 fn add_leg(
-    rig: &mut Rig,
+    plan: &mut Plan,
     model: &Mechanism,
     setup: &RigSetup,
-    ground: RigidBodyHandle,
     i: usize,
     act: Actuation,
-) {
+) -> LegPlan {
     let n = i + 1;
-    let base = add_base(rig, model, setup, ground, i);
-    let (prox, dist) = leg_bodies(rig, model, setup, i);
-    let (base_joint, elbow, top) = leg_joints(rig, model, setup, i, &base, (prox, dist), act);
-    for (handle, name) in [
-        (base_joint, format!("A_{n} (leg {n} base revolute)")),
-        (elbow, format!("M_{n} (leg {n} elbow)")),
-        (top, format!("B_{n} (leg {n} platform revolute)")),
-    ] {
-        rig.gaps.push(GapJoint {
-            handle,
-            name,
-            axis: None,
-        });
-    }
-    rig.legs.push(LegRig {
-        slider: base.slider,
-        guide_joint: base.guide_joint,
-        guide_dir: base.guide_dir,
-        proximal: prox,
-        distal: dist,
-        base_joint,
-    });
-}
-
-/// Leg `i`'s proximal and distal bodies at the initial pose and velocities of `setup`.
-fn leg_bodies(
-    rig: &mut Rig,
-    model: &Mechanism,
-    setup: &RigSetup,
-    i: usize,
-) -> (RigidBodyHandle, RigidBodyHandle) {
     let leg = &model.legs[i];
     let st = &setup.data.legs[i];
     let (p, d) = (&leg.proximal, &leg.distal);
-    let world = &mut rig.world;
-    let prox = dynamic_body(
-        world,
-        v(st.base),
-        st.theta(),
-        Vector::new(p.com, 0.0),
-        p.mass,
-        p.inertia,
-        1.0,
+    let base = add_base(plan, model, setup, i);
+    let prox = plan.body(
+        multibody::Body::at_rest(
+            format!("leg {n} proximal"),
+            p.mass,
+            p.inertia,
+            Vector2::new(p.com, 0.0),
+            st.base,
+            st.theta(),
+        ),
+        perp(st.e_theta) * (p.com * st.theta_dot),
+        st.theta_dot,
     );
-    let dist = dynamic_body(
-        world,
-        v(st.elbow),
-        st.beta(),
-        Vector::new(d.com, 0.0),
-        d.mass,
-        d.inertia,
-        1.0,
-    );
-    let b = &mut world.bodies[prox];
-    b.set_linvel(v(perp(st.e_theta) * (p.com * st.theta_dot)), false);
-    b.set_angvel(st.theta_dot, false);
-    let b = &mut world.bodies[dist];
     let vg = perp(st.e_theta) * (p.length * st.theta_dot) + perp(st.e_beta) * (d.com * st.beta_dot);
-    b.set_linvel(v(vg), false);
-    b.set_angvel(st.beta_dot, false);
-    for (handle, l) in [(prox, p), (dist, d)] {
-        rig.bodies.push(Body {
-            handle,
-            mass: l.mass,
-            inertia: l.inertia,
-        });
-    }
-    (prox, dist)
-}
-
-/// Leg `i`'s base revolute (a position motor for [`Actuation::Position`]), elbow and platform
-/// revolute.
-fn leg_joints(
-    rig: &mut Rig,
-    model: &Mechanism,
-    setup: &RigSetup,
-    i: usize,
-    base: &Base,
-    (prox, dist): (RigidBodyHandle, RigidBodyHandle),
-    act: Actuation,
-) -> (ImpulseJointHandle, ImpulseJointHandle, ImpulseJointHandle) {
-    let leg = &model.legs[i];
-    let (p, d) = (&leg.proximal, &leg.distal);
-    let theta = setup.data.legs[i].theta();
-    let world = &mut rig.world;
-    let base_builder = RevoluteJointBuilder::new()
-        .local_anchor1(base.anchor)
-        .local_anchor2(Vector::ZERO);
-    let base_joint = match act {
-        Actuation::Position => base_builder
-            .motor_model(MotorModel::ForceBased)
-            .motor_position(wrap_pi(theta), setup.spec.motor_stiffness, 0.0)
-            .build(),
-        Actuation::Torque | Actuation::Free => base_builder.build(),
+    let dist = plan.body(
+        multibody::Body::at_rest(
+            format!("leg {n} distal"),
+            d.mass,
+            d.inertia,
+            Vector2::new(d.com, 0.0),
+            st.elbow,
+            st.beta(),
+        ),
+        vg,
+        st.beta_dot,
+    );
+    let parent = Point {
+        body: base.parent,
+        local: base.anchor,
     };
-    let base_joint = world
-        .impulse_joints
-        .insert(base.parent, prox, base_joint, true);
-    let elbow = RevoluteJointBuilder::new()
-        .local_anchor1(Vector::new(p.length, 0.0))
-        .local_anchor2(Vector::ZERO)
-        .build();
-    let elbow = world.impulse_joints.insert(prox, dist, elbow, true);
-    let top = RevoluteJointBuilder::new()
-        .local_anchor1(Vector::new(d.length, 0.0))
-        .local_anchor2(v(leg.attach))
-        .build();
-    let top = world.impulse_joints.insert(dist, rig.platform, top, true);
-    (base_joint, elbow, top)
+    let mut base_joint = multibody::Joint::revolute(
+        format!("A_{n} (leg {n} base revolute)"),
+        parent,
+        Point::on(prox, 0.0, 0.0),
+    );
+    if act == Actuation::Position {
+        base_joint = base_joint.with_motor(Motor::position(
+            wrap_pi(st.theta()),
+            setup.spec.motor_stiffness,
+        ));
+    }
+    let base_joint = plan.joint(base_joint);
+    plan.joint(multibody::Joint::revolute(
+        format!("M_{n} (leg {n} elbow)"),
+        Point::on(prox, p.length, 0.0),
+        Point::on(dist, 0.0, 0.0),
+    ));
+    plan.joint(multibody::Joint::revolute(
+        format!("B_{n} (leg {n} platform revolute)"),
+        Point::on(dist, d.length, 0.0),
+        Point::on(0, leg.attach.x, leg.attach.y),
+    ));
+    LegPlan {
+        slider: base.parent,
+        guide_joint: base.guide_joint,
+        guide_dir: leg.guide.as_ref().map_or(Vector::ZERO, |g| v(g.direction)),
+        proximal: prox,
+        distal: dist,
+        base_joint,
+    }
 }
 
 impl Rig {

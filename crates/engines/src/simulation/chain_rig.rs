@@ -21,9 +21,9 @@
 //! with are directional central differences of `leg_pose` along the twist (an independent
 //! formulation of the velocity kinematics).
 
-use super::build::{add_platform, dynamic_body, physics_world, v, wrap_pi};
-use super::build::{Actuation, Body, GapJoint, LegRig, Rig};
+use super::build::{v, wrap_pi, Actuation, LegPlan, Plan, Rig};
 pub(crate) use crate::kinds::{base_at, coordinate_change, joint_coordinate, leg_poses};
+use crate::multibody::{self, Motor, Point};
 use nalgebra::{Vector2, Vector3};
 use pkm_model::chain::{Frame, LegPose};
 use pkm_model::error::Error;
@@ -160,22 +160,12 @@ pub(crate) struct ChainSetup<'a> {
     pub actuation: &'a [Actuation],
 }
 
-/// Builds the general rig of `model` at `setup`.
+/// Builds the general rig of `model` at `setup`: the mechanism as a [`multibody::System`]
+/// (the platform, then every leg's guide slider and two bodies; every leg's guide and three
+/// chain joints), built by [`multibody::model`].
 pub(crate) fn build(model: &Mechanism, setup: &ChainSetup) -> ChainRig {
-    let mut world = physics_world(model, setup.spec, setup.dt, setup.pgs_iterations);
-    let ground = world.bodies.insert(RigidBodyBuilder::fixed().build());
-    let platform = add_platform(&mut world, model, &setup.pose, &setup.vel);
-    let mut cr = ChainRig {
-        rig: Rig {
-            world,
-            legs: Vec::with_capacity(model.n_legs()),
-            platform: platform.handle,
-            bodies: vec![platform],
-            gaps: Vec::new(),
-        },
-        joints: Vec::with_capacity(model.n_legs()),
-        slider_mass: vec![0.0; model.n_legs()],
-    };
+    let mut plan = Plan::new(model);
+    plan.platform(model, &setup.pose, &setup.vel);
     // Every leg's motor targets: joint j's when one of the leg's actuators is a position motor.
     let mut motors = vec![[None; 3]; model.n_legs()];
     for (slot, i, j) in model.actuators() {
@@ -183,41 +173,55 @@ pub(crate) fn build(model: &Mechanism, setup: &ChainSetup) -> ChainRig {
             motors[i][j] = setup.targets.get(slot).copied();
         }
     }
-    for (i, m) in motors.iter().enumerate() {
-        add_leg(&mut cr, model, setup, ground, i, m);
+    let mut slider_mass = vec![0.0; model.n_legs()];
+    let legs: Vec<(LegPlan, [usize; 3])> = motors
+        .iter()
+        .enumerate()
+        .map(|(i, m)| add_leg(&mut plan, &mut slider_mass, model, setup, i, m))
+        .collect();
+    let (mut rig, bodies, joints) = plan.build(setup.spec, setup.dt, setup.pgs_iterations);
+    rig.legs = legs.iter().map(|(l, _)| l.rig(&bodies, &joints)).collect();
+    let joints = legs.iter().map(|(_, js)| js.map(|j| joints[j])).collect();
+    ChainRig {
+        rig,
+        joints,
+        slider_mass,
     }
-    cr
 }
 
-/// A placed body of a leg's chain: its handle and world pose (origin, rotation).
+/// A placed body of a leg's chain: its index in the [`Plan`] (`None`: the ground) and world
+/// pose (origin, rotation).
 #[derive(Clone, Copy)]
 struct Placed {
-    handle: RigidBodyHandle,
+    body: Option<usize>,
     origin: Vector2<f64>,
     angle: f64,
 }
 
 impl Placed {
-    /// World point `p` in the body's frame.
-    fn local(&self, p: Vector2<f64>) -> Vector {
-        v(rotate(-self.angle, p - self.origin))
+    /// World point `p` as a point of the body's frame.
+    fn local(&self, p: Vector2<f64>) -> Point {
+        Point {
+            body: self.body,
+            local: rotate(-self.angle, p - self.origin),
+        }
     }
 }
 
 /// Leg `i`: its base (ground or guide slider), its two bodies and its three joints, joint `j`
 /// with a position motor at `motors[j]` when given.
 fn add_leg(
-    cr: &mut ChainRig,
+    plan: &mut Plan,
+    slider_mass: &mut [f64],
     model: &Mechanism,
     setup: &ChainSetup,
-    ground: RigidBodyHandle,
     i: usize,
     motors: &[Option<f64>; 3],
-) {
+) -> (LegPlan, [usize; 3]) {
     let n = i + 1;
     let leg = &model.legs[i];
     let lp = &setup.state.poses[i];
-    let (base, guide_joint) = add_base(cr, model, setup, ground, i);
+    let (base, guide_joint) = add_base(plan, slider_mass, model, setup, i);
     let mut chain = [base, base, base, base];
     for (k, (f, link)) in lp
         .bodies
@@ -225,119 +229,97 @@ fn add_leg(
         .zip([&leg.proximal, &leg.distal])
         .enumerate()
     {
-        let h = dynamic_body(
-            &mut cr.rig.world,
-            v(f.origin),
-            f.angle,
-            Vector::new(link.com, 0.0),
+        let body = multibody::Body::at_rest(
+            format!("leg {n} body {}", k + 1),
             link.mass,
             link.inertia,
-            1.0,
+            Vector2::new(link.com, 0.0),
+            f.origin,
+            f.angle,
         );
         let (vg, w) = setup.state.body_velocity(i, k, link.com);
-        let b = &mut cr.rig.world.bodies[h];
-        b.set_linvel(v(vg), false);
-        b.set_angvel(w, false);
-        cr.rig.bodies.push(Body {
-            handle: h,
-            mass: link.mass,
-            inertia: link.inertia,
-        });
         chain[k + 1] = Placed {
-            handle: h,
+            body: Some(plan.body(body, vg, w)),
             origin: f.origin,
             angle: f.angle,
         };
     }
     chain[3] = Placed {
-        handle: cr.rig.platform,
+        body: Some(0),
         origin: Vector2::new(setup.pose.x, setup.pose.y),
         angle: setup.pose.z,
     };
     let geom = joint_geometry(leg, lp);
-    let mut handles = Vec::with_capacity(3);
+    let mut joints = [0; 3];
     for (j, g) in geom.iter().enumerate() {
-        let h = add_joint(cr, (chain[j], chain[j + 1]), g, motors[j], setup.spec);
         let kind = if g.joint == Joint::Prismatic {
             'P'
         } else {
             'R'
         };
-        cr.rig.gaps.push(GapJoint {
-            handle: h,
-            name: format!("leg {n} joint {} ({kind}, {})", j + 1, leg.kind.name()),
-            axis: (g.joint == Joint::Prismatic).then(|| v(rotate(-chain[j].angle, g.axis))),
-        });
-        handles.push(h);
+        let name = format!("leg {n} joint {} ({kind}, {})", j + 1, leg.kind.name());
+        joints[j] = plan.joint(chain_joint(
+            name,
+            (chain[j], chain[j + 1]),
+            g,
+            motors[j],
+            setup.spec,
+        ));
     }
-    let joints = [handles[0], handles[1], handles[2]];
-    cr.rig.legs.push(LegRig {
-        slider: guide_joint.map(|_| base.handle),
+    let body = |p: &Placed| p.body.unwrap_or_default();
+    let leg_plan = LegPlan {
+        slider: guide_joint.and(base.body),
         guide_joint,
         guide_dir: leg.guide.as_ref().map_or(Vector::ZERO, |g| v(g.direction)),
-        proximal: chain[1].handle,
-        distal: chain[2].handle,
+        proximal: body(&chain[1]),
+        distal: body(&chain[2]),
         base_joint: joints[0],
-    });
-    cr.joints.push(joints);
+    };
+    (leg_plan, joints)
 }
 
-/// Joint `g` between `b1` and `b2`, a position motor at `motor` when given.
-fn add_joint(
-    cr: &mut ChainRig,
+/// Joint `g` between `b1` and `b2`, a position motor at `motor` when given (a revolute's
+/// target wrapped to (−π, π]).
+fn chain_joint(
+    name: String,
     (b1, b2): (Placed, Placed),
     g: &JointGeom,
     motor: Option<f64>,
     spec: &SimulationSpec,
-) -> ImpulseJointHandle {
+) -> multibody::Joint {
     let k = spec.motor_stiffness;
     let (a1, a2) = (b1.local(g.p1), b2.local(g.p2));
-    let data: GenericJoint = match g.joint {
-        Joint::Revolute => {
-            let mut jb = RevoluteJointBuilder::new()
-                .local_anchor1(a1)
-                .local_anchor2(a2);
-            if let Some(t) = motor {
-                jb = jb
-                    .motor_model(MotorModel::ForceBased)
-                    .motor_position(wrap_pi(t), k, 0.0);
-            }
-            jb.build().into()
-        }
+    let (joint, target) = match g.joint {
+        Joint::Revolute => (multibody::Joint::revolute(name, a1, a2), motor.map(wrap_pi)),
         Joint::Prismatic => {
-            let ax1 = v(rotate(-b1.angle, g.axis));
-            let ax2 = v(rotate(-b2.angle, g.axis));
-            let mut jb = PrismaticJointBuilder::new(ax1)
-                .local_axis2(ax2)
-                .local_anchor1(a1)
-                .local_anchor2(a2);
-            if let Some(t) = motor {
-                jb = jb
-                    .motor_model(MotorModel::ForceBased)
-                    .motor_position(t, k, 0.0);
-            }
-            jb.build().into()
+            let ax1 = rotate(-b1.angle, g.axis);
+            let ax2 = rotate(-b2.angle, g.axis);
+            (
+                multibody::Joint::prismatic(name, a1, a2, ax1).axis2(ax2),
+                motor,
+            )
         }
     };
-    cr.rig
-        .world
-        .impulse_joints
-        .insert(b1.handle, b2.handle, data, true)
+    match target {
+        Some(t) => joint.with_motor(Motor::position(t, k)),
+        None => joint,
+    }
 }
 
 /// Leg `i`'s base: the ground, or a weightless slider on a prismatic joint along the guide
-/// held at the guide's offset by a position motor (moving at the guide's rate).
+/// held at the guide's offset by a position motor (moving at the guide's rate); the base and
+/// the guide joint's index.
 fn add_base(
-    cr: &mut ChainRig,
+    plan: &mut Plan,
+    slider_mass: &mut [f64],
     model: &Mechanism,
     setup: &ChainSetup,
-    ground: RigidBodyHandle,
     i: usize,
-) -> (Placed, Option<ImpulseJointHandle>) {
+) -> (Placed, Option<usize>) {
     let leg = &model.legs[i];
     let Some(g) = &leg.guide else {
         let p = Placed {
-            handle: ground,
+            body: None,
             origin: Vector2::zeros(),
             angle: 0.0,
         };
@@ -347,28 +329,27 @@ fn add_base(
     let m = spec.slider_mass.unwrap_or(leg.proximal.mass);
     let inertia = spec.slider_inertia.unwrap_or(leg.proximal.inertia);
     let at = base_at(leg, setup.offsets[i]);
-    let s = dynamic_body(&mut cr.rig.world, v(at), 0.0, Vector::ZERO, m, inertia, 0.0);
-    cr.rig.world.bodies[s].set_linvel(v(g.direction * setup.rates[i]), false);
-    cr.rig.bodies.push(Body {
-        handle: s,
-        mass: m,
+    let slider = multibody::Body::at_rest(
+        format!("leg {} slider", i + 1),
+        m,
         inertia,
-    });
-    cr.slider_mass[i] = m;
-    let joint = PrismaticJointBuilder::new(v(g.direction))
-        .local_anchor1(v(leg.base))
-        .local_anchor2(Vector::ZERO)
-        .motor_model(MotorModel::ForceBased)
-        .motor_position(setup.offsets[i], spec.motor_stiffness, 0.0)
-        .build();
-    let h = cr.rig.world.impulse_joints.insert(ground, s, joint, true);
-    cr.rig.gaps.push(GapJoint {
-        handle: h,
-        name: format!("guide {} (ground–slider)", i + 1),
-        axis: Some(v(g.direction)),
-    });
+        Vector2::zeros(),
+        at,
+        0.0,
+    )
+    .gravity_scale(0.0);
+    let s = plan.body(slider, g.direction * setup.rates[i], 0.0);
+    slider_mass[i] = m;
+    let joint = multibody::Joint::prismatic(
+        format!("guide {} (ground–slider)", i + 1),
+        Point::ground(leg.base.x, leg.base.y),
+        Point::on(s, 0.0, 0.0),
+        g.direction,
+    )
+    .with_motor(Motor::position(setup.offsets[i], spec.motor_stiffness));
+    let h = plan.joint(joint);
     let p = Placed {
-        handle: s,
+        body: Some(s),
         origin: at,
         angle: 0.0,
     };
