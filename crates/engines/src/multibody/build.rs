@@ -1,7 +1,8 @@
-//! A [`System`] in Rapier: bodies and impulse joints built like the harness's mechanism rig
-//! (`crate::simulation::build`: no colliders, mass properties given directly, bodies never
-//! sleep, every joint an impulse joint, loops closed by real joints, no stabilisation pass,
-//! gravity set explicitly), springs and torques applied as forces before every step.
+//! A [`System`] in Rapier ([`model`], which the harness's mechanism rigs in
+//! `crate::simulation` use too): no colliders, mass properties given directly, bodies never
+//! sleep, every joint an impulse joint (motors `ForceBased`), loops closed by real joints, no
+//! stabilisation pass, gravity set explicitly; in [`simulate`], springs and torques applied as
+//! forces before every step.
 //!
 //! The step is Rapier's symplectic Euler: velocities from the forces at the current positions
 //! and the joint impulses, then positions from the new velocities. Springs are therefore

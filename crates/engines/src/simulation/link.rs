@@ -1,9 +1,11 @@
 //! A single link on a motorised base revolute, built and driven with exactly the conventions
 //! of the mechanism rig ([`super::build`], [`super::drive`]): the smallest system on which the
 //! torque readout (sign, `−impulse/dt`, step alignment, mass properties) can be checked against
-//! a hand-solved torque, `τ = (I_G + m c²) θ̈ + m c (g × e_θ)`-type terms.
+//! a hand-solved torque, `τ = (I_G + m c²) θ̈ + m c (g × e_θ)`-type terms. Built, like the
+//! rig, as a [`multibody::System`] by [`multibody::model`].
 
 use super::build::wrap_pi;
+use crate::multibody::{self, Body, Joint, Motor, Point, System};
 use nalgebra::Vector2;
 use pkm_model::error::Error;
 use pkm_model::mechanism::Link;
@@ -25,53 +27,49 @@ pub fn drive_link(
     dt: f64,
     spec: &SimulationSpec,
 ) -> Result<Vec<f64>, Error> {
-    let mut w = PhysicsWorld::new();
-    w.gravity = Vector::new(gravity.x, gravity.y);
-    {
-        let p = &mut w.integration_parameters;
-        p.dt = dt;
-        p.num_solver_iterations = 1;
-        p.num_internal_pgs_iterations = spec.pgs_iterations;
-        p.num_internal_stabilization_iterations = 0;
-        p.warmstart_joints = spec.warmstart;
-    }
-    let ground = w.bodies.insert(RigidBodyBuilder::fixed().build());
     let th0 = theta(0.0);
-    let mut rb = RigidBodyBuilder::dynamic()
-        .translation(Vector::ZERO)
-        .rotation(th0)
-        .additional_mass_properties(MassProperties::new(
-            Vector::new(link.com, 0.0),
-            link.mass,
-            link.inertia,
-        ))
-        .can_sleep(false)
-        .build();
     let w0 = theta_dot(-0.5 * dt);
     let (s, c) = th0.sin_cos();
-    rb.set_linvel(Vector::new(-s, c) * (link.com * w0), false);
-    rb.set_angvel(w0, false);
-    let body = w.bodies.insert(rb);
     let k = spec.motor_stiffness;
-    let joint = RevoluteJointBuilder::new()
-        .local_anchor1(Vector::ZERO)
-        .local_anchor2(Vector::ZERO)
-        .motor_model(MotorModel::ForceBased)
-        .motor_position(wrap_pi(th0), k, 0.0)
-        .build();
-    let h = w.impulse_joints.insert(ground, body, joint, true);
+    let system = System {
+        name: "single link".into(),
+        bodies: vec![Body::at_rest(
+            "link",
+            link.mass,
+            link.inertia,
+            Vector2::new(link.com, 0.0),
+            Vector2::zeros(),
+            th0,
+        )],
+        joints: vec![Joint::revolute(
+            "base revolute",
+            Point::ground(0.0, 0.0),
+            Point::on(0, 0.0, 0.0),
+        )
+        .with_motor(Motor::position(wrap_pi(th0), k))],
+        springs: Vec::new(),
+        torques: Vec::new(),
+        gravity,
+    };
+    let settings = multibody::Settings {
+        dt,
+        pgs_iterations: spec.pgs_iterations,
+        substeps: 1,
+        warmstart: spec.warmstart,
+        half_step_start: false,
+    };
+    let com_velocity = Vector2::new(-s, c) * (link.com * w0);
+    let mut m = multibody::model(&system, &settings, dt, &[com_velocity], &[w0]);
+    let h = m.joints[0];
     let mut out = Vec::with_capacity(samples);
     for n in 0..samples {
         let t = n as f64 * dt;
-        if let Some(j) = w.impulse_joints.get_mut(h, false) {
+        if let Some(j) = m.world.impulse_joints.get_mut(h, false) {
             j.data
                 .set_motor_position(JointAxis::AngX, wrap_pi(theta(t + dt)), k, 0.0);
         }
-        w.step();
-        let imp = w.impulse_joints.get(h).map_or(f64::NAN, |j| {
-            j.data.motors[JointAxis::AngX as usize].impulse
-        });
-        let tau = -imp / dt;
+        m.world.step();
+        let tau = m.motor_effort(&system, 0, dt).unwrap_or(f64::NAN);
         if !tau.is_finite() {
             return Err(Error::Diverged {
                 scenario: "single link".into(),
