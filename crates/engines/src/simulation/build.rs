@@ -2,7 +2,7 @@
 //! the platform; impulse joints at every `A_i`, `M_i`, `B_i` and along every guide; initial
 //! pose and velocities from the analytic inverse kinematics at the first sample.
 //!
-//! The mechanism is described as a [`multibody::System`] (a [`Plan`]: the bodies and joints in
+//! The mechanism is described as a [`multibody::System`] (a `Plan`: the bodies and joints in
 //! Rapier's insertion order, the velocities the rig computes) and built by
 //! [`multibody::model`], the path every Rapier model of the crate takes; the rig keeps its own
 //! bookkeeping (which handle is which leg's base joint, slider, link).
