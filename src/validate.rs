@@ -283,6 +283,8 @@ pub fn validate_suite(
         .scenarios
         .iter()
         .partition(|s| !s.needs_general_path());
+    let resolved = optimal_guides(&general, progress);
+    let general: Vec<&Scenario> = resolved.iter().map(|(sc, _)| sc).collect();
     let general_poses = general_poses(&general, progress)?;
     if let Some(dir) = out {
         probe_output(dir)?;
@@ -315,6 +317,7 @@ pub fn validate_suite(
     let at = suite.scenarios.len().min(report.sections.len());
     let general = general_sections(&general, &general_poses, general_run)?;
     report.sections.splice(at..at, general);
+    guide_resolution_sections(&mut report, &resolved)?;
     if !online.is_empty() {
         report.sections.push(online_section(&online)?);
     }
@@ -330,6 +333,66 @@ pub fn validate_suite(
     };
     progress.end();
     Ok(Validation { report, written })
+}
+
+/// A general-path scenario as its later stages run it, and the resolution of its optimal
+/// guide (`None`: no guide asks for one).
+type Resolved = (
+    Scenario,
+    Option<Result<agreement::online::GuideResolution, Error>>,
+);
+
+/// The general path's preparation, before its poses: each scenario with a guide whose motion is
+/// `"optimal"` resolved to the least-energy δ(t) at its trajectory's orientation
+/// (`agreement::online::resolve_scenario`), the others as loaded; in parallel, in order. A
+/// scenario whose resolution fails runs on as written (its energy cannot be computed) and gets
+/// a failed check ([`guide_resolution_sections`]).
+fn optimal_guides(scenarios: &[&Scenario], progress: &dyn Progress) -> Vec<Resolved> {
+    let n = scenarios
+        .iter()
+        .filter(|s| agreement::online::has_optimal_guide(s))
+        .count();
+    if n > 0 {
+        progress.begin("optimal guides", n as u64);
+    }
+    let out = scenarios
+        .par_iter()
+        .map(|sc| {
+            if !agreement::online::has_optimal_guide(sc) {
+                return ((*sc).clone(), None);
+            }
+            let r = agreement::online::resolve_scenario(sc);
+            progress.advance(1);
+            match r {
+                Ok((resolved, summary)) => (resolved, Some(Ok(summary))),
+                Err(e) => ((*sc).clone(), Some(Err(e))),
+            }
+        })
+        .collect();
+    if n > 0 {
+        progress.end();
+    }
+    out
+}
+
+/// Each resolved scenario's section opens with how its guide's δ(t) was chosen and the
+/// resolution's checks (a failed one with the reason when it could not be resolved).
+fn guide_resolution_sections(report: &mut Report, resolved: &[Resolved]) -> Result<(), Error> {
+    for (sc, r) in resolved {
+        let Some(r) = r else { continue };
+        let checks = match r {
+            Ok(g) => agreement::online::resolution_checks(g),
+            Err(e) => vec![agreement::online::resolution_failed(&sc.name, e)],
+        };
+        let sub = pkm_report::kinds::guide_resolution_section(&sc.name, r.as_ref(), checks)?;
+        // Every general-path scenario has its section; were one missing, the checks would
+        // still be reported, as a section of their own.
+        match report.scenario_mut(&sc.name) {
+            Some(sec) => sec.subsections.insert(0, sub),
+            None => report.sections.push(sub),
+        }
+    }
+    Ok(())
 }
 
 /// The check `validate` runs on general-path scenarios before anything is written

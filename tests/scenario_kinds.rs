@@ -209,14 +209,15 @@ fn guide_motions_load_and_bad_ones_are_named() {
     let online = text("prrr_2rrr_online");
     let opt = online.replacen(
         "motion = \"profile\"\nknots = [0.0, 0.25, 0.5, 0.75, 1.0]\noffsets = [0.0, 0.05, 0.1, 0.05, 0.0]",
-        "motion = \"optimal\"\nknots = [0.0, 0.5, 1.0]\noffset = 0.02",
+        "motion = \"optimal\"\nknots = [0.0, 0.5, 1.0]\nrange = [-0.1, 0.2]\noffset = 0.02",
         1,
     );
     let s = Scenario::from_toml(&opt, Path::new("ok.toml")).expect("optimal");
     assert_eq!(
         s.guide_motions,
         vec![GuideMotionSpec::Optimal {
-            knots: vec![0.0, 0.5, 1.0]
+            knots: vec![0.0, 0.5, 1.0],
+            range: (-0.1, 0.2),
         }]
     );
     assert_eq!(s.mechanism.guide_offsets(), vec![0.02]);

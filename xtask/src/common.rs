@@ -198,14 +198,47 @@ pub fn load(args: &[String], limits: &Limits) -> Result<Vec<Scenario>> {
     Ok(sc)
 }
 
-/// [`load`], then the check `validate` runs before writing anything on every general-path
-/// scenario (legs of any kind, guides moving): every sample through every leg's loop closure,
-/// a leg out of its stroke, reach or non-singular range being an error naming the file, the
-/// leg, the field and the sample ([`pkm_harness::validate::check_general_poses`]).
+/// [`load`], every guide asking for `motion = "optimal"` resolved to its least-energy δ(t) as
+/// `validate` resolves it ([`pkm_harness::agreement::online::resolve_scenario`], at the
+/// trajectory's φ; a one-line note says so), then the check `validate` runs before writing
+/// anything on every general-path scenario (legs of any kind, guides moving): every sample
+/// through every leg's loop closure, a leg out of its stroke, reach or non-singular range being
+/// an error naming the file, the leg, the field and the sample
+/// ([`pkm_harness::validate::check_general_poses`]). A resolution that fails is an error naming
+/// the scenario.
 pub fn load_checked(args: &[String], limits: &Limits) -> Result<Vec<Scenario>> {
-    let sc = load(args, limits)?;
+    let sc = load(args, limits)?
+        .into_iter()
+        .map(resolve_optimal)
+        .collect::<Result<Vec<_>>>()?;
     pkm_harness::validate::check_general_poses(&sc)?;
     Ok(sc)
+}
+
+/// `sc` with its optimal guides resolved (unchanged without one), and a note on stdout.
+fn resolve_optimal(sc: Scenario) -> Result<Scenario> {
+    use pkm_harness::agreement::online;
+    if !online::has_optimal_guide(&sc) {
+        return Ok(sc);
+    }
+    let (resolved, r) = online::resolve_scenario(&sc).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: the optimal guide's δ(t) could not be chosen: {e}",
+            sc.path.display()
+        )
+    })?;
+    let (opt, held) = r.energies();
+    emit(format_args!(
+        "{}: guide δ(t) chosen by the least-energy optimiser at φ = {:.2}° in [{}, {}] m: \
+         {opt:.6} J ({}) against {held:.6} J for the best held δ = {:.4} m",
+        sc.name,
+        r.phi.to_degrees(),
+        r.range.0,
+        r.range.1,
+        r.resolution.accounting.name(),
+        r.resolution.fixed.delta
+    ));
+    Ok(resolved)
 }
 
 /// Refuses two scenarios of one name.

@@ -74,8 +74,12 @@ pub fn chain_energy(
 /// Search settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
-    /// Knots of every profile (at least 2), at the fractions `k / (knots − 1)` of the duration.
+    /// Knots of every profile (at least 2), at the fractions `k / (knots − 1)` of the duration
+    /// unless [`Settings::knot_at`] places them.
     pub knots: usize,
+    /// The knots' fractions of the duration when not evenly spaced: `knots` of them, strictly
+    /// increasing from 0 to 1 ([`Settings::with_knot_fractions`]); `None`: evenly spaced.
+    pub knot_at: Option<Vec<f64>>,
     /// Admissible offsets `(min, max)` of every guide (m).
     pub range: (f64, f64),
     /// Smallest admissible leg-singularity measure along the path (dimensionless).
@@ -106,6 +110,7 @@ impl Settings {
     pub fn new(range: (f64, f64), (leg, parallel): (f64, f64)) -> Self {
         Settings {
             knots: 7,
+            knot_at: None,
             range,
             min_leg_measure: leg,
             min_parallel_measure: parallel,
@@ -119,8 +124,23 @@ impl Settings {
         }
     }
 
-    /// The knot fractions of the duration, `0, 1/(n−1), …, 1`.
+    /// These settings with the knots at the fractions `u` of the duration (strictly increasing
+    /// from 0 to 1; [`Settings::check`] refuses other lists).
+    #[must_use]
+    pub fn with_knot_fractions(self, u: Vec<f64>) -> Self {
+        Settings {
+            knots: u.len(),
+            knot_at: Some(u),
+            ..self
+        }
+    }
+
+    /// The knot fractions of the duration: [`Settings::knot_at`] when given, else
+    /// `0, 1/(n−1), …, 1`.
     pub fn knot_fractions(&self) -> Vec<f64> {
+        if let Some(u) = &self.knot_at {
+            return u.clone();
+        }
         let n = self.knots.max(2);
         (0..n)
             .map(|k| {
@@ -152,6 +172,16 @@ impl Settings {
                 "knots / fixed_grid / range_samples",
                 "must each be at least 2".into(),
             );
+        }
+        if let Some(u) = &self.knot_at {
+            if u.len() != self.knots {
+                return bad(
+                    "knot_at",
+                    format!("lists {} fractions for {} knots", u.len(), self.knots),
+                );
+            }
+            GuideProfile::new(u.clone(), vec![0.0; u.len()], 1.0)
+                .map_err(|e| Error::Invalid(format!("redundancy settings: `knot_at`: {e}")))?;
         }
         let positive = [
             ("search_dt", self.search_dt),
@@ -864,6 +894,45 @@ mod tests {
         assert!(p.eval(1e-9).rate.abs() < 1e-6 && p.eval(2.0 - 1e-9).rate.abs() < 1e-6);
         let held = knot_values(&u, &[0.1234; 7]);
         assert!(held.iter().all(|&v| v == 0.1234));
+    }
+
+    /// Knots placed unevenly ([`Settings::with_knot_fractions`]): the profile through
+    /// [`knot_values`] is still the B-spline (de Boor's values between the knots), the
+    /// profiles are built on those knots, and a list that is not strictly increasing from 0 to
+    /// 1 is refused naming the field.
+    #[test]
+    fn uneven_knots_give_the_bspline() {
+        let u = vec![0.0, 0.1, 0.45, 0.5, 1.0];
+        let st = settings().with_knot_fractions(u.clone());
+        assert_eq!((st.knots, st.knot_fractions()), (5, u.clone()));
+        st.check().expect("valid");
+        let c = [0.2, -0.1, 0.25, 0.0, -0.2];
+        let p = GuideProfile::new(u.clone(), knot_values(&u, &c), 3.0).expect("profile");
+        let mut t = vec![0.0; 3];
+        t.extend_from_slice(&u);
+        t.extend([1.0; 3]);
+        let mut ctrl = vec![c[0]];
+        ctrl.extend(c);
+        ctrl.push(c[4]);
+        let mut checked = 0;
+        for k in 0..=400 {
+            let x = k as f64 / 400.0;
+            let (a, b) = (p.eval(3.0 * x).offset, de_boor(&t, &ctrl, x));
+            assert!((a - b).abs() < 1e-13, "at {x}: {a} vs {b}");
+            checked += 1;
+        }
+        assert_eq!(checked, 401);
+        let traj = spec().build().expect("path");
+        let f = quadratic(|_| 0.0);
+        let problem = Problem::new(&traj, &f, &always, Accounting::Net, 1, &st);
+        assert_eq!(problem.profiles(&c).expect("profiles")[0].knots(), &u[..]);
+        for bad in [vec![0.0, 0.6, 0.5, 1.0], vec![0.1, 0.5, 1.0]] {
+            let e = settings()
+                .with_knot_fractions(bad)
+                .check()
+                .expect_err("refused");
+            assert!(e.to_string().contains("knot_at"), "{e}");
+        }
     }
 
     /// The search step is the largest whole multiple of `dt` dividing every segment.

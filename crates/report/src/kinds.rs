@@ -1,11 +1,13 @@
 //! The section of a scenario on the general path (legs of any kind, guides moving or held):
 //! its joints, the path's poses leg by leg, the energy of every cell, its checks, and the
-//! stages that were not run for it, each with the reason.
+//! stages that were not run for it, each with the reason; for a guide whose δ(t) the
+//! least-energy optimiser chose (`motion = "optimal"`), how it was chosen.
 
 use super::markdown::{num, table};
 use super::sections::{self, slug};
 use super::Section;
 use pkm_agreement::analytic::PathPoses;
+use pkm_agreement::online::GuideResolution;
 use pkm_agreement::paper::deg;
 use pkm_agreement::Check;
 use pkm_model::energy::Accounting;
@@ -77,10 +79,13 @@ fn joints_text(sc: &Scenario) -> String {
                     .join(", "),
                 knots.iter().map(|&v| num(v)).collect::<Vec<_>>().join(", ")
             ),
-            GuideMotionSpec::Optimal { knots } => format!(
-                "guide {}: optimal (least-energy δ(t) through {} knots, chosen by the harness)",
+            GuideMotionSpec::Optimal { knots, range } => format!(
+                "guide {}: optimal (least-energy δ(t) through {} knots in [{}, {}] m, chosen by \
+                 the harness)",
                 k + 1,
-                knots.len()
+                knots.len(),
+                num(range.0),
+                num(range.1)
             ),
         });
     }
@@ -229,6 +234,82 @@ pub fn general_scenario_section(
         n.text(lines.join("\n"));
         sec.subsections.push(n);
     }
+    Ok(sec)
+}
+
+/// The subsection of a scenario whose guide's δ(t) the least-energy optimiser chose
+/// (`pkm_agreement::online::resolve_scenario`): the orientation it was chosen at, its energy
+/// against the best held δ in the range, the knots' offsets (a table and
+/// `<scenario>/guide_knots.csv`), and `checks`; when the resolution failed (`Err`), the reason
+/// and `checks` (the failed one).
+pub fn guide_resolution_section(
+    scenario: &str,
+    resolved: Result<&GuideResolution, &Error>,
+    checks: Vec<Check>,
+) -> Result<Section, Error> {
+    let mut sec = Section::new("Guide δ(t) chosen by the optimiser");
+    sec.scenario = Some(scenario.to_string());
+    sec.checks = checks;
+    let r = match resolved {
+        Ok(r) => r,
+        Err(e) => {
+            sec.text(format!(
+                "The guide asks for `motion = \"optimal\"`; its δ(t) could not be chosen: {e}. \
+                 The stages below ran on the guide as written."
+            ));
+            return Ok(sec);
+        }
+    };
+    let res = &r.resolution;
+    let (opt, held) = r.energies();
+    let (knots, offsets) = r.knots();
+    let duration = res.profiles.first().map_or(f64::NAN, |p| p.duration());
+    let outcome = if res.fell_back {
+        "no δ(t) through the knots beat the held offset on the full path, so the guide is \
+         held there"
+            .to_string()
+    } else {
+        format!(
+            "{} coordinate-descent sweep(s){}",
+            res.sweeps,
+            if res.converged { ", converged" } else { "" }
+        )
+    };
+    sec.text(format!(
+        "δ(t) was chosen by the least-energy optimiser at φ = {} (the trajectory's \
+         orientation) inside the range [{}, {}] m, minimising `{}`: {} J against {} J for the \
+         best held δ = {} m in the range ({} % less). Search: {} energy evaluations ({} \
+         rejected: range, singularity or a collision at {} poses) on a {} s step, {outcome}; \
+         every later stage of this scenario runs on this δ(t).",
+        deg(r.phi.to_degrees()),
+        num(r.range.0),
+        num(r.range.1),
+        res.accounting.name(),
+        num(opt),
+        num(held),
+        num(res.fixed.delta),
+        num(100.0 * (held - opt) / held),
+        res.evaluations.0,
+        res.evaluations.1,
+        r.collision_poses,
+        num(res.dt.0),
+    ));
+    let rows: Vec<Vec<String>> = knots
+        .iter()
+        .zip(offsets)
+        .map(|(&u, &d)| vec![num(u), num(u * duration), num(d)])
+        .collect();
+    sec.text(table(&["knot (fraction)", "t (s)", "δ (m)"], &rows));
+    let csv_rows: Vec<Vec<String>> = knots
+        .iter()
+        .zip(offsets)
+        .map(|(&u, &d)| vec![tables::fmt(u), tables::fmt(u * duration), tables::fmt(d)])
+        .collect();
+    sec.data(
+        format!("{}/guide_knots.csv", slug(scenario)),
+        "the optimiser's δ(t): knot fractions of the duration, their times and offsets",
+        tables::csv_table(&["knot_fraction", "time_s", "delta_m"], &csv_rows)?,
+    );
     Ok(sec)
 }
 

@@ -20,7 +20,15 @@
 //! - `[legs.guide] motion`: `"fixed"` (default: held at `offset`), `"profile"` (δ(t) through
 //!   `offsets` (m) at `knots`, fractions of the motion's duration from 0 to 1; `offset` is not
 //!   given, the profile starts at `offsets[0]`) or `"optimal"` (δ(t) of least energy through
-//!   `knots`, chosen by the harness; `offset` is its start).
+//!   `knots`, chosen by the harness inside `range`).
+//! - `[legs.guide] range = [lo, hi]` (m, lo < hi, finite): the offsets an `"optimal"` guide's
+//!   δ(t) may take (its stroke for the optimiser); required for `"optimal"`, refused for the
+//!   other motions. `offset` (required too) is where the guide sits before the resolution (the
+//!   load-time pose checks hold it there) and must lie inside `range`; the resolved δ(t)
+//!   starts where the least energy puts it. The resolution
+//!   (`pkm_agreement::online::resolve_scenario`) runs at the trajectory's `phi_deg` and turns
+//!   the guide into a profile before any energy is computed; `sweep.delta` is refused, as for
+//!   every moving guide.
 
 use crate::{check_value, check_values, field_err, FieldError};
 use nalgebra::{Vector2, Vector3};
@@ -52,11 +60,14 @@ pub enum GuideMotionSpec {
         /// Offsets at the knots (m).
         offsets: Vec<f64>,
     },
-    /// δ(t) of least energy through `knots`, chosen by the harness (the on-line use of the
-    /// kinematic redundancy); the guide's offset is its start.
+    /// δ(t) of least energy through `knots`, chosen by the harness inside `range` (the
+    /// on-line use of the kinematic redundancy); the guide's offset is where it sits before
+    /// the resolution.
     Optimal {
         /// Knot positions, strictly increasing from 0 to 1.
         knots: Vec<f64>,
+        /// The offsets δ(t) may take, `(lo, hi)` (m), lo < hi.
+        range: (f64, f64),
     },
 }
 
@@ -233,6 +244,7 @@ pub(crate) struct FileGuideMotion<'a> {
     pub offset: Option<f64>,
     pub knots: Option<&'a [f64]>,
     pub offsets: Option<&'a [f64]>,
+    pub range: Option<[f64; 2]>,
 }
 
 /// The guide's motion of leg `p` and the offset the mechanism holds it at (the start of a
@@ -257,6 +269,11 @@ pub(crate) fn parse_guide_motion(
         "fixed" => {
             no("knots", g.knots.is_some(), "by a fixed guide")?;
             no("offsets", g.offsets.is_some(), "by a fixed guide")?;
+            no(
+                "range",
+                g.range.is_some(),
+                "by a fixed guide (only an optimal one is given a range)",
+            )?;
             Ok((GuideMotionSpec::Fixed, need_offset()?))
         }
         "profile" => {
@@ -264,6 +281,11 @@ pub(crate) fn parse_guide_motion(
                 "offset",
                 g.offset.is_some(),
                 "by a profile (it starts at offsets[0])",
+            )?;
+            no(
+                "range",
+                g.range.is_some(),
+                "by a profile (only an optimal guide is given a range)",
             )?;
             let knots = g
                 .knots
@@ -291,10 +313,13 @@ pub(crate) fn parse_guide_motion(
             })?;
             check_values(&f("knots"), knots)?;
             check_profile(&f("knots"), knots, &vec![0.0; knots.len()])?;
+            let offset = need_offset()?;
+            let range = parse_range(&f("range"), g.range, offset)?;
             let spec = GuideMotionSpec::Optimal {
                 knots: knots.to_vec(),
+                range,
             };
-            Ok((spec, need_offset()?))
+            Ok((spec, offset))
         }
         other => Err(field_err(
             f("motion"),
@@ -304,6 +329,35 @@ pub(crate) fn parse_guide_motion(
             ),
         )),
     }
+}
+
+/// `range = [lo, hi]` of an optimal guide (`field` names it): given, finite, lo < hi, and
+/// holding the guide's `offset` (m).
+fn parse_range(
+    field: &str,
+    range: Option<[f64; 2]>,
+    offset: f64,
+) -> Result<(f64, f64), FieldError> {
+    let [lo, hi] = range.ok_or_else(|| {
+        field_err(
+            field,
+            "missing: an optimal guide needs the offsets [lo, hi] (m) its δ(t) may take",
+        )
+    })?;
+    check_values(field, &[lo, hi])?;
+    if !(lo < hi) {
+        return Err(field_err(
+            field,
+            format!("must be [lo, hi] with lo < hi (m), got [{lo}, {hi}]"),
+        ));
+    }
+    if !(lo..=hi).contains(&offset) {
+        return Err(field_err(
+            field,
+            format!("[{lo}, {hi}] m does not hold the guide's offset = {offset} m (its start)"),
+        ));
+    }
+    Ok((lo, hi))
 }
 
 /// The knots and offsets make a [`GuideProfile`] (over a unit duration: the knots are
@@ -422,7 +476,8 @@ pub(crate) fn check_corner_poses(
 
 /// The guides' δ(t) over a motion of `duration` seconds, one per guide in leg order; a fixed
 /// guide is held at `delta` (or its written offset). Errors: a guide whose motion is
-/// `"optimal"` (its δ(t) is chosen by the harness's optimiser, not given).
+/// `"optimal"` and not yet resolved (its δ(t) is chosen by the harness's optimiser,
+/// `pkm_agreement::online::resolve_scenario`, not given).
 pub fn guide_profiles(
     mechanism: &Mechanism,
     guides: &[GuideMotionSpec],

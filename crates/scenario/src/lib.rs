@@ -119,6 +119,8 @@ struct FileGuide {
     knots: Option<Vec<f64>>,
     #[serde(default)]
     offsets: Option<Vec<f64>>,
+    #[serde(default)]
+    range: Option<[f64; 2]>,
 }
 
 #[derive(Deserialize)]
@@ -549,6 +551,9 @@ fn check_numbers(raw: &FileScenario) -> Result<(), FieldError> {
         if let Some(g) = &l.guide {
             check_values(&format!("{pfx}.guide.direction"), &g.direction)?;
             kinds::check_offset(&pfx, g.offset)?;
+            if let Some(r) = &g.range {
+                check_values(&format!("{pfx}.guide.range"), r)?;
+            }
         }
         if let Some(sl) = &l.slider {
             kinds::check_slider_numbers(&pfx, sl)?;
@@ -691,6 +696,7 @@ fn build_leg(
                     offset: g.offset,
                     knots: g.knots.as_deref(),
                     offsets: g.offsets.as_deref(),
+                    range: g.range,
                 },
             )?;
             let d = Vector2::from(g.direction);
