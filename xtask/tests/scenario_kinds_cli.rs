@@ -280,3 +280,63 @@ fn bad_actuated_joints_exit_2_with_one_line_and_no_output_folder() {
     ];
     assert_refused(&good, &cases);
 }
+
+/// A guide asking for `motion = "optimal"` (`tests/data/prrr_2rrr_optimal.toml`): a bad
+/// `range` exits 2 naming the file, the leg and the field, writing nothing; `validate` and
+/// `energy` run it (exit 0), `energy` saying at which φ its δ(t) was chosen and writing one
+/// row per orientation of its sweep.
+#[test]
+fn optimal_guide_runs_and_its_bad_range_is_refused() {
+    let base = std::fs::read_to_string(workspace().join("tests/data/prrr_2rrr_optimal.toml"))
+        .expect("read");
+    let line = "range = [0.0, 0.6]\n";
+    let cases: [(&str, String, &[&str]); 3] = [
+        (
+            "no_range.toml",
+            base.replacen(line, "", 1),
+            &["legs[2].guide.range", "missing"],
+        ),
+        (
+            "outside.toml",
+            base.replacen(line, "range = [0.35, 0.6]\n", 1),
+            &["legs[2].guide.range", "offset"],
+        ),
+        (
+            "fixed_range.toml",
+            base.replacen(
+                "motion = \"optimal\"\nknots = [0.0, 0.25, 0.5, 0.75, 1.0]\n",
+                "motion = \"fixed\"\n",
+                1,
+            ),
+            &["legs[2].guide.range", "fixed"],
+        ),
+    ];
+    assert_refused(&base, &cases);
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let file = workspace().join("tests/data/prrr_2rrr_optimal.toml");
+    let file = file.to_str().expect("utf-8");
+    let (rep, energy) = (tmp.path().join("rep"), tmp.path().join("energy.csv"));
+    let s = |p: &Path| p.to_str().expect("utf-8").to_string();
+    let o = xtask(&["validate", "--quiet", "--scenario", file, "--out", &s(&rep)]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(rep.join("prrr_2rrr_optimal/guide_knots.csv").is_file());
+    let o = xtask(&["energy", "--scenario", file, "--out", &s(&energy)]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        out.contains("guide δ(t) chosen by the least-energy optimiser at φ = 0.00°"),
+        "{out}"
+    );
+    let (_, rows) = csv_rows(&energy);
+    assert_eq!(rows.len(), 2, "the sweep's two orientations");
+}

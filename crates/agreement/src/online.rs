@@ -329,7 +329,7 @@ fn optimal_request(sc: &Scenario) -> Result<(Vec<f64>, (f64, f64)), Error> {
         )))
     };
     let Some(GuideMotionSpec::Optimal { knots, range }) = sc.guide_motions.first() else {
-        return refuse("the first guide is not optimal (the optimiser moves every guide)");
+        return refuse("every guide must be optimal with the same knots and range");
     };
     if sc.guide_motions.iter().any(|g| {
         *g != GuideMotionSpec::Optimal {
