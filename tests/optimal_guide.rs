@@ -99,9 +99,10 @@ fn validate_passes_and_the_reported_profile_has_the_reported_energy() {
     assert_eq!(profile.knots(), &[0.0, 0.25, 0.5, 0.75, 1.0]);
     assert!(!profile.is_constant(), "the guide moves on this range");
     let m = &sc.mechanism;
-    let independent = chain::trajectory_energy(m, &traj, &[profile.clone()], &mut Data::new(m))
-        .expect("energy")
-        .energy[acc.index()];
+    let independent =
+        chain::trajectory_energy(m, &traj, std::slice::from_ref(&profile), &mut Data::new(m))
+            .expect("energy")
+            .energy[acc.index()];
     // The report's sweep at the trajectory's φ (0°), primary accounting.
     let (head, sweep) = csv(&v.report, "prrr_2rrr_optimal/sweep.csv");
     let col = head
