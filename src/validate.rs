@@ -313,8 +313,8 @@ pub fn validate_suite(
     let results = (scored, (maps, optima));
     let mut report = assemble(suite, full, &settings, &raw, results, &paper, general_rows)?;
     let at = suite.scenarios.len().min(report.sections.len());
-    let general = general_sections(&general, &general_poses, general_run)?;
-    report.sections.splice(at..at, general);
+    let general_secs = general_sections(&general, &general_poses, general_run)?;
+    report.sections.splice(at..at, general_secs);
     if !online.is_empty() {
         report.sections.push(online_section(&online)?);
     }
@@ -323,7 +323,7 @@ pub fn validate_suite(
         let sec = pkm_report::explore::design_study_section(space, st)?;
         report.sections.push(sec);
     }
-    animations(&mut report, &suite.scenarios);
+    animations(&mut report, &suite.scenarios, &general);
     let written = match out {
         Some(dir) => report.write(dir)?,
         None => Vec::new(),
@@ -394,21 +394,13 @@ fn general_poses(
 }
 
 /// Why a stage is not run for a general-path scenario: (stage, reason), in report order. The
-/// drives (rotary motors on base revolutes), the paper comparison (Table 2 holds the paper's
-/// three machines off-line) and the animation (it draws RRR legs) take the paper's family only.
+/// drives (rotary motors on base revolutes) and the paper comparison (Table 2 holds the paper's
+/// three machines off-line) take the paper's family only.
 fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
-    let mut v = vec![
-        (
-            "drives".to_string(),
-            "the drive models are rotary motors on base revolutes with guides held".into(),
-        ),
-        (
-            "animation".into(),
-            "it draws RRR legs on held guides (the collision section's pose drawings show \
-             these legs)"
-                .into(),
-        ),
-    ];
+    let mut v = vec![(
+        "drives".to_string(),
+        "the drive models are rotary motors on base revolutes with guides held".into(),
+    )];
     if sc.paper_column.is_none() {
         v.push((
             "paper comparison".into(),
@@ -575,8 +567,10 @@ fn design_study(
 }
 
 /// Stage 8: each scenario moving along its path at its sweep's first cell (geometry and
-/// clearances from `agreement::motion`), as an animation subsection of its section.
-fn animations(report: &mut Report, scenarios: &[Scenario]) {
+/// clearances from `agreement::motion`, legs of any kind, guides at δ(t)), as an animation
+/// subsection of its section: the fast path's `scenarios`, then the general path's `general`.
+fn animations(report: &mut Report, scenarios: &[Scenario], general: &[&Scenario]) {
+    let scenarios: Vec<&Scenario> = scenarios.iter().chain(general.iter().copied()).collect();
     let motions: Vec<_> = scenarios
         .par_iter()
         .map(|sc| {

@@ -7,6 +7,7 @@
 //! so the file is deterministic and small.
 
 use pkm_agreement::motion::Motion;
+use pkm_model::mechanism::{Joint, LegKind};
 use std::fmt::Write;
 
 /// Colour of a body while it collides.
@@ -98,18 +99,17 @@ pub fn svg(m: &Motion, title: &str) -> String {
         .collect();
     let key_times = key_times.join(";");
     let _ = writeln!(out, r#"<g transform="scale(1,-1)">"#);
+    // Ground first: the rails beneath everything, then the path, the guides' sliders on their
+    // rails, the moving bodies, and the ground pivots on top.
+    for (i, _) in m.bodies.iter().enumerate().filter(|(_, b)| b.rail) {
+        rail_svg(&mut out, m, i, &key_times);
+    }
     centre_path_svg(&mut out, m);
-    for (i, _) in m.bodies.iter().enumerate() {
-        body_svg(&mut out, m, i, &key_times);
+    sliders_svg(&mut out, m, &key_times);
+    for (i, _) in m.bodies.iter().enumerate().filter(|(_, b)| !b.rail) {
+        body_svg(&mut out, m, i, &key_times, MOVING);
     }
-    for b in &m.bases {
-        let _ = writeln!(
-            out,
-            r#"<rect x="{}" y="{}" width="12" height="12" fill="black"/>"#,
-            mm(b[0] - 0.006),
-            mm(b[1] - 0.006)
-        );
-    }
+    pivots_svg(&mut out, m, &key_times);
     let _ = writeln!(out, "</g>");
     // Progress bar along the bottom edge: one pass of the path.
     let _ = writeln!(
@@ -151,11 +151,13 @@ fn view_box(m: &Motion) -> (f64, f64, f64, f64) {
 
 /// The platform centre's path over the frames, dashed.
 fn centre_path_svg(out: &mut String, m: &Motion) {
+    // The platform is the last moving body (the rails follow it).
+    let platform = m.bodies.iter().rposition(|b| !b.rail).unwrap_or(0);
     let centre: Vec<String> = m
         .frames
         .iter()
         .map(|f| {
-            let c = &f.bodies[f.bodies.len() - 1].core;
+            let c = &f.bodies[platform].core;
             let n = c.len().max(1) as f64;
             let (x, y) = c.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
             format!("{},{}", mm(x / n), mm(y / n))
@@ -168,9 +170,148 @@ fn centre_path_svg(out: &mut String, m: &Motion) {
     );
 }
 
-/// One body: its shape at the first frame, animated through every frame (geometry linear,
-/// colour discrete).
-fn body_svg(out: &mut String, m: &Motion, i: usize, key_times: &str) {
+/// How a body is drawn: its stroke opacity, and whether its geometry is animated (a rail that
+/// stays put is drawn once).
+#[derive(Clone, Copy)]
+struct Style {
+    opacity: &'static str,
+    moves: bool,
+}
+
+/// A moving body: opaque enough to read its colour, geometry animated.
+const MOVING: Style = Style {
+    opacity: "0.85",
+    moves: true,
+};
+
+/// Whether body `i` has the same core in every frame.
+fn fixed_body(m: &Motion, i: usize) -> bool {
+    let f0 = &m.frames[0].bodies[i].core;
+    m.frames.iter().all(|f| &f.bodies[i].core == f0)
+}
+
+/// A ground rail: its shape, lighter than the moving bodies and coloured by its clearance,
+/// with a thin dark line along its axis so it reads as a track; drawn once when it stays put.
+fn rail_svg(out: &mut String, m: &Motion, i: usize, key_times: &str) {
+    let moves = !fixed_body(m, i);
+    body_svg(
+        out,
+        m,
+        i,
+        key_times,
+        Style {
+            opacity: "0.45",
+            moves,
+        },
+    );
+    let core = &m.frames[0].bodies[i].core;
+    let (a, b) = (core[0], core[core.len() - 1]);
+    let _ = write!(
+        out,
+        r##"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#333333" stroke-width="2">"##,
+        mm(a[0]),
+        mm(a[1]),
+        mm(b[0]),
+        mm(b[1])
+    );
+    if moves {
+        animate_segment(out, m, key_times, |f| {
+            let c = &f.bodies[i].core;
+            (c[0], c[c.len() - 1])
+        });
+    }
+    let _ = writeln!(out, "</line>");
+}
+
+/// The four `<animate>` elements of a `<line>` whose ends `ends(frame)` gives (m).
+fn animate_segment(
+    out: &mut String,
+    m: &Motion,
+    key_times: &str,
+    ends: impl Fn(&pkm_agreement::motion::Frame) -> ([f64; 2], [f64; 2]),
+) {
+    for (attr, k, c) in [("x1", 0, 0), ("y1", 0, 1), ("x2", 1, 0), ("y2", 1, 1)] {
+        let v: Vec<String> = m
+            .frames
+            .iter()
+            .map(|f| {
+                let e = ends(f);
+                mm(if k == 0 { e.0[c] } else { e.1[c] })
+            })
+            .collect();
+        animate(out, attr, &v, key_times, false);
+    }
+}
+
+/// Length of a guide's slider drawn on its rail (m).
+pub const SLIDER_LENGTH: f64 = 0.08;
+
+/// Each guide's slider: a dark block on its rail centred on the leg's base joint, moving with
+/// δ(t) when the guide moves.
+fn sliders_svg(out: &mut String, m: &Motion, key_times: &str) {
+    for (i, leg) in m.legs.iter().enumerate() {
+        let Some(u) = leg.guide else { continue };
+        // As wide as its rail and a little more, so it shows on top of it.
+        let width = leg
+            .rail
+            .map_or(0.03, |r| 2.0 * m.frames[0].bodies[r].radius + 0.008);
+        let ends = |f: &pkm_agreement::motion::Frame| {
+            let c = f.bases[i];
+            let h = 0.5 * SLIDER_LENGTH;
+            (
+                [c[0] - h * u[0], c[1] - h * u[1]],
+                [c[0] + h * u[0], c[1] + h * u[1]],
+            )
+        };
+        let (a, b) = ends(&m.frames[0]);
+        let _ = write!(
+            out,
+            r##"<line data-slider="guide{}" x1="{}" y1="{}" x2="{}" y2="{}" stroke="#444444" stroke-width="{}">"##,
+            i + 1,
+            mm(a[0]),
+            mm(a[1]),
+            mm(b[0]),
+            mm(b[1]),
+            mm(width)
+        );
+        if m.frames.iter().any(|f| f.bases[i] != m.frames[0].bases[i]) {
+            animate_segment(out, m, key_times, ends);
+        }
+        let _ = writeln!(out, "</line>");
+    }
+}
+
+/// A black square on each leg's ground revolute (RRR, RPR, RRP legs; a PRR's ground joint is
+/// its carriage on the rail), following its guide's slider when that moves.
+fn pivots_svg(out: &mut String, m: &Motion, key_times: &str) {
+    for (i, leg) in m.legs.iter().enumerate() {
+        if leg.kind.joints()[0] != Joint::Revolute {
+            continue;
+        }
+        let b = m.frames[0].bases[i];
+        let moves = m.frames.iter().any(|f| f.bases[i] != b);
+        let _ = write!(
+            out,
+            r#"<rect x="{}" y="{}" width="12" height="12" fill="black""#,
+            mm(b[0] - 0.006),
+            mm(b[1] - 0.006)
+        );
+        if !moves {
+            let _ = writeln!(out, "/>");
+            continue;
+        }
+        out.push('>');
+        for (attr, c) in [("x", 0), ("y", 1)] {
+            let v: Vec<String> = m.frames.iter().map(|f| mm(f.bases[i][c] - 0.006)).collect();
+            animate(out, attr, &v, key_times, false);
+        }
+        let _ = writeln!(out, "</rect>");
+    }
+}
+
+/// One body: its shape at the first frame, animated through every frame (geometry linear
+/// unless `style` says it stays put, colour discrete).
+fn body_svg(out: &mut String, m: &Motion, i: usize, key_times: &str, style: Style) {
     let f0 = &m.frames[0].bodies[i];
     let colours: Vec<String> = m
         .frames
@@ -181,7 +322,7 @@ fn body_svg(out: &mut String, m: &Motion, i: usize, key_times: &str) {
         })
         .collect();
     let w = mm(2.0 * f0.radius);
-    let name = &m.bodies[i].0;
+    let name = &m.bodies[i].name;
     if f0.core.len() <= 2 {
         let end = |b: &pkm_agreement::motion::BodyShape, k: usize, c: usize| {
             let p = if k == 0 {
@@ -193,16 +334,19 @@ fn body_svg(out: &mut String, m: &Motion, i: usize, key_times: &str) {
         };
         let _ = write!(
             out,
-            r#"<line data-body="{name}" x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-opacity="0.85" stroke-width="{w}" stroke-linecap="round">"#,
+            r#"<line data-body="{name}" x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-opacity="{}" stroke-width="{w}" stroke-linecap="round">"#,
             end(f0, 0, 0),
             end(f0, 0, 1),
             end(f0, 1, 0),
             end(f0, 1, 1),
-            colours[0]
+            colours[0],
+            style.opacity
         );
-        for (attr, k, c) in [("x1", 0, 0), ("y1", 0, 1), ("x2", 1, 0), ("y2", 1, 1)] {
-            let v: Vec<String> = m.frames.iter().map(|f| end(&f.bodies[i], k, c)).collect();
-            animate(out, attr, &v, key_times, false);
+        if style.moves {
+            for (attr, k, c) in [("x1", 0, 0), ("y1", 0, 1), ("x2", 1, 0), ("y2", 1, 1)] {
+                let v: Vec<String> = m.frames.iter().map(|f| end(&f.bodies[i], k, c)).collect();
+                animate(out, attr, &v, key_times, false);
+            }
         }
         animate(out, "stroke", &colours, key_times, true);
         let _ = writeln!(out, "</line>");
@@ -216,13 +360,16 @@ fn body_svg(out: &mut String, m: &Motion, i: usize, key_times: &str) {
         };
         let _ = write!(
             out,
-            r#"<polygon data-body="{name}" points="{}" fill="{}" fill-opacity="0.5" stroke="{}" stroke-opacity="0.85" stroke-width="{w}" stroke-linejoin="round">"#,
+            r#"<polygon data-body="{name}" points="{}" fill="{}" fill-opacity="0.5" stroke="{}" stroke-opacity="{}" stroke-width="{w}" stroke-linejoin="round">"#,
             pts(f0),
             colours[0],
-            colours[0]
+            colours[0],
+            style.opacity
         );
-        let v: Vec<String> = m.frames.iter().map(|f| pts(&f.bodies[i])).collect();
-        animate(out, "points", &v, key_times, false);
+        if style.moves {
+            let v: Vec<String> = m.frames.iter().map(|f| pts(&f.bodies[i])).collect();
+            animate(out, "points", &v, key_times, false);
+        }
         animate(out, "stroke", &colours, key_times, true);
         animate(out, "fill", &colours, key_times, true);
         let _ = writeln!(out, "</polygon>");
@@ -285,6 +432,56 @@ fn escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// What the animation draws besides the ground, for the section's text: `link and the
+/// platform` for RRR legs, the other kinds' bodies named (`link, carriage and the platform`).
+fn bodies_phrase(m: &Motion) -> String {
+    let has = |k: LegKind| m.legs.iter().any(|l| l.kind == k);
+    let mut names = Vec::new();
+    for (name, present) in [
+        (
+            "link",
+            has(LegKind::Rrr) || has(LegKind::Prr) || has(LegKind::Rrp),
+        ),
+        ("carriage", has(LegKind::Prr)),
+        ("cylinder", has(LegKind::Rpr)),
+        ("rod", has(LegKind::Rpr)),
+        ("block", has(LegKind::Rrp)),
+    ] {
+        if present {
+            names.push(name);
+        }
+    }
+    names.push("the platform");
+    let last = names.pop().unwrap_or_default();
+    if names.is_empty() {
+        last.to_string()
+    } else {
+        format!("{} and {last}", names.join(", "))
+    }
+}
+
+/// The sentence on the ground rails and guides' sliders (empty without rails).
+fn ground_sentence(m: &Motion) -> String {
+    let rails = m.bodies.iter().filter(|b| b.rail).count();
+    if rails == 0 {
+        return String::new();
+    }
+    let guides = m.legs.iter().filter(|l| l.guide.is_some()).count();
+    let slider = match (guides, m.guides_move()) {
+        (0, _) => "",
+        (_, true) => "; a guide's slider (dark grey) moves along its rail with δ(t)",
+        (_, false) => "; a guide's slider (dark grey) is held on its rail",
+    };
+    format!(
+        " The {} ground rail{} {} drawn beneath the legs, fixed to the ground and coloured by \
+         {} clearance like the moving bodies{slider}.",
+        rails,
+        if rails == 1 { "" } else { "s" },
+        if rails == 1 { "is" } else { "are" },
+        if rails == 1 { "its" } else { "their" },
+    )
+}
+
 /// The frames of an animation (a bound on the file's size).
 pub const FRAMES: usize = 120;
 
@@ -296,19 +493,26 @@ pub fn section(scenario: &str, motion: &Result<Motion, pkm_model::error::Error>)
         Ok(m) => {
             let file = format!("{scenario}/animation.svg");
             s.text(format!(
-                "The machine moving along its path at φ = {}°{} (the sweep's first cell), {} \
-                 frames spaced evenly along the path, played in {PLAYBACK} s: every link and \
-                 the platform drawn as its collision shape and coloured by its clearance to the \
+                "The machine moving along its path at φ = {}°{} (the sweep's first cell){}, {} \
+                 frames spaced evenly along the path, played in {PLAYBACK} s: every {} drawn \
+                 as its collision shape and coloured by its clearance to the \
                  bodies on its height level (orange touching, green {} mm or more, grey alone \
-                 on its level), red while it collides. {} of {} frames have a colliding pair; \
+                 on its level), red while it collides.{} {} of {} frames have a colliding pair; \
                  the smallest clearance is {}. [Open the animation]({file}) (an SVG that \
                  plays in any browser, no script).",
                 crate::markdown::num(m.phi.to_degrees()),
                 m.delta
                     .map(|d| format!(", δ = {} m", crate::markdown::num(d)))
                     .unwrap_or_default(),
+                if m.guides_move() {
+                    ", the guide following its δ(t)"
+                } else {
+                    ""
+                },
                 m.frames.len(),
+                bodies_phrase(m),
                 mm(CLEAR),
+                ground_sentence(m),
                 m.colliding_frames(),
                 m.frames.len(),
                 m.min_clearance()
