@@ -698,6 +698,30 @@ fn layer_rows(r: &CollisionReport) -> Vec<Vec<String>> {
     rows
 }
 
+/// For a scenario whose guides move: the sweep's positions carry no time, so it holds each
+/// moving guide at the offset it starts from; the animation follows δ(t). `None` when every
+/// guide is held.
+fn held_guides_text(sc: &Scenario, r: &CollisionReport) -> Option<String> {
+    use pkm_scenario::kinds::GuideMotionSpec;
+    let offsets = r.mechanism.guide_offsets();
+    let held: Vec<String> = sc
+        .guide_motions
+        .iter()
+        .zip(&offsets)
+        .enumerate()
+        .filter(|(_, (m, _))| !matches!(m, GuideMotionSpec::Fixed))
+        .map(|(k, (_, d))| format!("guide {} at δ = {} m", k + 1, num(*d)))
+        .collect();
+    (!held.is_empty()).then(|| {
+        format!(
+            "The sweep's positions carry no time, so it holds each moving guide at the offset \
+             it starts from ({}): its bands are those of the machine with that guide held. The \
+             animation follows δ(t) along the path, with this scenario's layers.",
+            held.join(", ")
+        )
+    })
+}
+
 /// The collision subsection of one scenario: feasible orientation intervals, what limits them,
 /// the layer results, the analytic-vs-parry agreement, the minimum clearance against φ, the
 /// drawings of the limiting poses, the sweep CSV and `checks` (computed by
@@ -725,6 +749,9 @@ pub fn collision_section(
         r.rows.len(),
         r.pairs.len()
     ));
+    if let Some(text) = held_guides_text(sc, r) {
+        s.text(text);
+    }
     s.text(table(&["", "result"], &collision_rows(r)));
     if let Some(text) = outside_band_text(sc, r) {
         s.text(text);
