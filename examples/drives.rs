@@ -141,7 +141,7 @@ fn tight_limits(
         split: Split::PeakLimited,
         ..base.clone()
     };
-    tight.actuators[k].rated_torque = Some(0.8 * peak);
+    tight.actuators[k].rated_effort = Some(0.8 * peak);
     println!(
         "peak_80%: actuator {k} (leg {}) rated at 0.8 × {peak:.4} N·m",
         e.actuators[k].leg

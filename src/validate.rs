@@ -303,10 +303,10 @@ pub fn validate_suite(
     let fast: Vec<&Scenario> = suite.scenarios.iter().collect();
     let (maps, optima) = maps_and_optimum(&fast, &raw.ok, &raw.collided, &settings, progress);
     let paper = compare_with_paper(suite, &raw);
-    let drives = drive_studies(&suite.scenarios, &raw, progress);
     let online = online_redundancy(&suite.scenarios, &optima, progress);
     let study = design_study(suite, progress)?;
     let mut general_run = general_stages(&general, &settings, progress);
+    let drives = drive_studies(&suite.scenarios, &raw, (&general, &general_run), progress);
     let general_optima = std::mem::take(&mut general_run.optima);
     progress.begin("report", 1);
     let general_rows = general_optimum_rows(&general, &general_run, general_optima);
@@ -394,14 +394,10 @@ fn general_poses(
 }
 
 /// Why a stage is not run for a general-path scenario: (stage, reason), in report order. The
-/// drives (rotary motors on base revolutes), the paper comparison (Table 2 holds the paper's
-/// three machines off-line) and the animation (it draws RRR legs) take the paper's family only.
+/// paper comparison (Table 2 holds the paper's three machines off-line) and the animation (it
+/// draws RRR legs) take the paper's family only.
 fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
-    let mut v = vec![
-        (
-            "drives".to_string(),
-            "the drive models are rotary motors on base revolutes with guides held".into(),
-        ),
+    let mut v: Vec<(String, String)> = vec![
         (
             "animation".into(),
             "it draws RRR legs on held guides (the collision section's pose drawings show \
@@ -969,15 +965,32 @@ fn online_section(runs: &OnlineRuns) -> Result<Section, Error> {
 type DriveStudies = Vec<(String, Option<Result<agreement::drives::DriveStudy, Error>>)>;
 
 /// Stage 5: every scenario's drive study, with its own `[drives]` or the bundled
-/// [`DRIVE_SET`].
-fn drive_studies(scenarios: &[Scenario], raw: &Raw, progress: &dyn Progress) -> DriveStudies {
-    progress.begin("drives", scenarios.len() as u64);
-    let (src, text) = DRIVE_SET;
-    let out = scenarios
-        .par_iter()
+/// [`DRIVE_SET`]: the fast path's scenarios (`raw`'s cells and simulations) and then the
+/// general path's (`general`: the scenarios and their run), in order.
+fn drive_studies(
+    scenarios: &[Scenario],
+    raw: &Raw,
+    general: (&[&Scenario], &GeneralRun),
+    progress: &dyn Progress,
+) -> DriveStudies {
+    let (gen, run) = general;
+    let jobs: Vec<(&Scenario, &Vec<CellResult>, &Result<Certified, Error>)> = scenarios
+        .iter()
         .zip(&raw.ok)
         .zip(&raw.simulated)
-        .map(|((sc, ok), sim)| {
+        .map(|((sc, ok), sim)| (sc, ok, sim))
+        .chain(
+            gen.iter()
+                .zip(&run.ok)
+                .zip(&run.simulated)
+                .map(|((sc, ok), sim)| (*sc, ok, sim)),
+        )
+        .collect();
+    progress.begin("drives", jobs.len() as u64);
+    let (src, text) = DRIVE_SET;
+    let out = jobs
+        .par_iter()
+        .map(|&(sc, ok, sim)| {
             // The split runs at the step and sweeps the scenario's simulation study chose.
             let sc = &match sim {
                 Ok(c) => agreement::study::with_settings(sc, c.settings()),

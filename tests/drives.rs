@@ -11,7 +11,7 @@ use pkm_harness::energy::{self, Accounting};
 use pkm_harness::scenario::{drives as drive_file, Scenario};
 use pkm_harness::trajectory::{Profile, Trajectory};
 use pkm_harness::{Data, Mechanism};
-use pkm_model::drives::{self, Drive, Drives, Regeneration, Split};
+use pkm_model::drives::{self, Drive, Drives, Regeneration, Split, Transmission};
 use std::path::Path;
 
 fn servo(model: &Mechanism) -> Drives {
@@ -30,7 +30,10 @@ fn uniform(model: &Mechanism, d: Drive, regeneration: Regeneration, split: Split
 /// A lossy motor with an ideal gear and amplifier and no friction: only copper loss.
 fn copper_only(resistance: f64, torque_constant: f64, gear_ratio: f64) -> Drive {
     Drive {
-        gear_ratio,
+        transmission: Transmission::Gear {
+            ratio: gear_ratio,
+            efficiency: 1.0,
+        },
         torque_constant,
         resistance,
         ..Drive::ideal()
@@ -44,14 +47,16 @@ fn static_hold_copper_loss_by_hand() {
     // amplifier draws (8/9)/0.8 = 10/9 W, its loss 2/9 W. Nothing moves: no mechanical, friction
     // or gear power (Coulomb friction is zero at rest).
     let d = Drive {
-        gear_ratio: 10.0,
-        gear_efficiency: 0.9,
+        transmission: Transmission::Gear {
+            ratio: 10.0,
+            efficiency: 0.9,
+        },
         torque_constant: 0.5,
         resistance: 2.0,
         viscous_friction: 0.1,
         coulomb_friction: 0.2,
         amplifier_efficiency: 0.8,
-        rated_torque: None,
+        rated_effort: None,
         rotor_inertia: 0.0,
     };
     let a = drives::actuator_power(&d, 3.0, 0.0);
@@ -83,8 +88,10 @@ fn static_hold_copper_loss_by_hand() {
         "the hold needs torque: {tau:?}"
     );
     let d = Drive {
-        gear_ratio: 10.0,
-        gear_efficiency: 0.9,
+        transmission: Transmission::Gear {
+            ratio: 10.0,
+            efficiency: 0.9,
+        },
         torque_constant: 0.5,
         resistance: 2.0,
         ..Drive::ideal()
@@ -149,7 +156,7 @@ fn unlike_4rrr(split: Split, rated: [Option<f64>; 4]) -> Drives {
         .iter()
         .zip(rated)
         .map(|(&(r, k), rated_torque)| Drive {
-            rated_torque,
+            rated_effort: rated_torque,
             ..copper_only(r, k, 8.0)
         })
         .collect();
@@ -316,7 +323,7 @@ fn infeasible_limits_fail_naming_the_sample() {
     let model = bundled("3rrr").mechanism;
     let traj = bundled("3rrr").trajectory.build().unwrap();
     let d = Drive {
-        rated_torque: Some(1e-3),
+        rated_effort: Some(1e-3),
         ..copper_only(1.0, 0.5, 10.0)
     };
     let drv = uniform(&model, d, Regeneration::SharedBus, Split::PeakLimited);
@@ -409,7 +416,7 @@ fn scenario_drives_section_parses_and_defaults_to_none() {
         (d.actuators[0].resistance, d.actuators[1].resistance),
         (4.8, 2.0)
     );
-    assert_eq!(d.actuators[1].rated_torque, Some(6.0));
+    assert_eq!(d.actuators[1].rated_effort, Some(6.0));
 
     let bad = [
         (
@@ -461,7 +468,10 @@ fn scenario_drives_section_parses_and_defaults_to_none() {
 /// Rotors of inertia `j` (kg·m²) on gears of ratio `n`, otherwise ideal, on every actuator.
 fn rotors(model: &Mechanism, n: f64, j: f64) -> Drives {
     let d = Drive {
-        gear_ratio: n,
+        transmission: Transmission::Gear {
+            ratio: n,
+            efficiency: 1.0,
+        },
         rotor_inertia: j,
         ..Drive::ideal()
     };

@@ -86,6 +86,8 @@ pub struct DriveStudy {
     pub cells: Vec<DriveCell>,
     /// The splits scored against Rapier (empty unless redundant and without guides).
     pub splits: Vec<SplitRun>,
+    /// Why no split is scored against Rapier, computed from the machine (`None`: they are).
+    pub no_splits: Option<String>,
     /// Simulation tolerances: relative RMS, relative max, relative max at boundaries.
     pub tolerances: (f64, f64, f64),
     /// Simulation time step (s).
@@ -153,6 +155,7 @@ fn run_study(driven: &Scenario, source: String, ok: &[CellResult]) -> Result<Dri
                 .map(|(label, r)| {
                     let electrical = match &r.electrical {
                         Some(e) => e.clone(),
+                        None if driven.needs_general_path() => general_electrical(driven, &r.cell)?,
                         None => sweep::run_cell(driven, &r.cell)?
                             .electrical
                             .ok_or_else(|| Error::Invalid("drive study: no electrical".into()))?,
@@ -176,6 +179,7 @@ fn run_study(driven: &Scenario, source: String, ok: &[CellResult]) -> Result<Dri
         accounting: driven.accounting,
         cells: cells?,
         splits,
+        no_splits: split_note(driven),
         tolerances: (
             spec.torque_rel_rms,
             spec.torque_rel_max,
@@ -188,6 +192,59 @@ fn run_study(driven: &Scenario, source: String, ok: &[CellResult]) -> Result<Dri
     })
 }
 
+/// The `electrical` accounting of one cell of a general-path scenario
+/// ([`model_drives::chain_electrical`]: legs of any kind, guides along their δ(t)).
+pub fn general_electrical(sc: &Scenario, cell: &Cell) -> Result<ElectricalTotals, Error> {
+    let drives = sc
+        .drives
+        .as_ref()
+        .ok_or_else(|| Error::Invalid(format!("{}: no drives", sc.name)))?;
+    let model = sc.mechanism_at(cell.delta)?;
+    let traj = sc.trajectory.with_phi(cell.phi).build()?;
+    let profiles = sc.guide_profiles(traj.duration(), cell.delta)?;
+    let mut data = pkm_model::data::Data::new(&model);
+    model_drives::chain_electrical(&model, &traj, &profiles, &mut data, drives).map_err(|e| {
+        Error::Invalid(format!(
+            "{}: cell φ = {:.3}°: {e}",
+            sc.name,
+            cell.phi.to_degrees()
+        ))
+    })
+}
+
+/// Why [`split_runs`] scores no split for `driven`, from its machine: a machine without
+/// redundant joint actuation has one effort set (a moving guide's force is fixed by its δ(t));
+/// a redundant one with guides, or off the paper's RRR legs, has no split rig. `None` when the
+/// splits run.
+pub fn split_note(driven: &Scenario) -> Option<String> {
+    let model = &driven.mechanism;
+    let n = model.n_actuators();
+    let moving = driven.needs_general_path() && model.n_guides() > 0;
+    if n <= 3 {
+        return Some(format!(
+            "{n} joint actuators for the platform's 3 degrees of freedom{}: one effort set, no \
+             split to score against Rapier",
+            if moving {
+                " (the guide's force is fixed by its δ(t))"
+            } else {
+                ""
+            }
+        ));
+    }
+    if driven.needs_general_path() {
+        return Some(format!(
+            "{n} joint actuators, but the split runs feed whole legs of the RRR rig and this \
+             machine is on the general path"
+        ));
+    }
+    (model.n_guides() > 0).then(|| {
+        format!(
+            "{n} joint actuators, but the split runs hold no guide and this machine has {}",
+            model.n_guides()
+        )
+    })
+}
+
 /// The weighted and peak-limited splits of a redundant machine without guides, each in one
 /// Rapier run with the actuated legs after the first three fed, so that three position motors
 /// remain (see the module documentation). The peak-limited split bounds one actuator on the
@@ -196,7 +253,7 @@ fn run_study(driven: &Scenario, source: String, ok: &[CellResult]) -> Result<Dri
 pub fn split_runs(driven: &Scenario, drives: &Drives) -> Vec<SplitRun> {
     let model = &driven.mechanism;
     let act: Vec<usize> = model.actuated_legs().collect();
-    if act.len() <= 3 || model.n_guides() > 0 {
+    if split_note(driven).is_some() || act.len() <= 3 || model.n_guides() > 0 {
         return Vec::new();
     }
     let fed = act[3..].to_vec();
@@ -289,9 +346,9 @@ fn split_run_at(driven: &Scenario, mut drives: Drives, what: &str, fed: &[usize]
             // Only actuator 1 limited: one limit on the one null-space line always has a
             // split (the others' ratings could leave none on a fast path).
             for a in &mut drives.actuators {
-                a.rated_torque = None;
+                a.rated_effort = None;
             }
-            drives.actuators[0].rated_torque = Some(rated);
+            drives.actuators[0].rated_effort = Some(rated);
             setting.push_str(&format!(
                 "; actuator 1 rated {BINDING_FRACTION} × its weighted peak {p:.4} N·m, the \
                  others unlimited"

@@ -228,7 +228,11 @@ fn other_entry_points_route_or_refuse_a_non_rrr_mechanism() {
         regeneration: Regeneration::SharedBus,
         split: Split::MinimumNorm,
     };
-    let e = drives.check(&m).unwrap_err();
+    // The drives take every kind (a gear on the base revolutes); the fast path's accounting
+    // refuses the machine, naming the leg.
+    drives.check(&m).unwrap();
+    let e = pkm_model::drives::trajectory_electrical(&m, &motion(0.01), &mut Data::new(&m), &drives)
+        .unwrap_err();
     assert!(e.to_string().contains("legs[0]"), "{e}");
 
     let tau = dynamics::torques(&m, &mo).unwrap();

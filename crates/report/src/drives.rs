@@ -7,7 +7,9 @@ use super::sections::csv_bytes;
 use super::Section;
 use pkm_agreement::drives::{DriveCell, DriveStudy, SplitRun};
 use pkm_agreement::Check;
-use pkm_model::drives::{Drive, Drives, Parts, Regeneration};
+use pkm_model::drives::{
+    Actuator, ActuatorEnergy, Drive, Drives, ElectricalTotals, Parts, Regeneration, Transmission,
+};
 use pkm_model::error::Error;
 use pkm_scenario::tables::fmt;
 
@@ -46,6 +48,17 @@ pub fn drives_section(
          the signed net work Σ∫τω dt (zero on a horizontal rest-to-rest path): what the \
          accounting of Table 2 charges for braking appears here as the regeneration loss.",
     );
+    s.text(
+        "Machines on the general path (legs of other kinds, guides moving along δ(t)): a \
+         revolute actuator is driven through a gear (efforts in N·m, rates in rad/s), a \
+         prismatic actuator and a moving guide through a ball screw (efforts in N, rates in \
+         m/s; its ratio is 2π/lead motor rad per m); a held guide is locked by a brake and \
+         draws nothing. A screw's rotor spins about the screw's axis, so the drives add its \
+         inertial force N²J·q̈ to the joint's force and ½N²J·q̇² to the kinetic energy of the \
+         balance (the mechanism, its Lagrange check and Rapier do not carry it); their *Table \
+         2* column is the general path's mechanical energy under the same accounting (they \
+         have no column in the paper's Table 2).",
+    );
     let rows = gather(&mut s, studies);
     s.text(table(&CELL_COLUMNS, &rows.cells));
     for (src, d) in &rows.sets {
@@ -53,6 +66,12 @@ pub fn drives_section(
     }
     if !rows.splits.is_empty() {
         splits_text(&mut s, &rows.splits);
+    }
+    if !rows.no_splits.is_empty() {
+        s.text(format!(
+            "Splits against Rapier not run:\n\n{}",
+            rows.no_splits.join("\n")
+        ));
     }
     s.data(
         CSV_PATH,
@@ -91,6 +110,8 @@ struct Rows {
     sets: Vec<(String, Drives)>,
     /// The splits table's rows.
     splits: Vec<Vec<String>>,
+    /// One line per scenario without split runs, with the reason.
+    no_splits: Vec<String>,
 }
 
 /// Every study's rows (a study that could not run is said in `s`).
@@ -100,6 +121,7 @@ fn gather(s: &mut Section, studies: &[(String, Option<Result<DriveStudy, Error>>
         csv: Vec::new(),
         sets: Vec::new(),
         splits: Vec::new(),
+        no_splits: Vec::new(),
     };
     for (name, st) in studies {
         match st {
@@ -108,25 +130,16 @@ fn gather(s: &mut Section, studies: &[(String, Option<Result<DriveStudy, Error>>
                 s.text(format!("`{name}`: no drive study: {e}"));
             }
             Some(Ok(st)) => {
-                // One table per drive set: machines differ in their number of actuators only.
-                let same = |d: &Drives| {
-                    d.regeneration == st.drives.regeneration
-                        && d.split == st.drives.split
-                        && distinct(d) == distinct(&st.drives)
-                };
-                if !rows
-                    .sets
-                    .iter()
-                    .any(|(src, d)| *src == st.source && same(d))
-                {
-                    rows.sets.push((st.source.clone(), st.drives.clone()));
-                }
+                add_set(&mut rows.sets, &st.source, &st.drives);
                 for c in &st.cells {
                     rows.cells.push(cell_row(st, c));
                     rows.csv.extend(cell_csv(st, c));
                 }
                 rows.splits
                     .extend(st.splits.iter().map(|r| split_row(st, r)));
+                if let Some(why) = &st.no_splits {
+                    rows.no_splits.push(format!("- `{}`: {why}", st.scenario));
+                }
             }
         }
     }
@@ -157,15 +170,42 @@ fn splits_text(s: &mut Section, splits: &[Vec<String>]) {
     ));
 }
 
-/// The distinct actuator drives of `d`, in order of first appearance.
-fn distinct(d: &Drives) -> Vec<&Drive> {
+/// The distinct actuator drives of `d` with a transmission of kind `section` (`motor` or
+/// `screw`), in order of first appearance.
+fn distinct<'a>(d: &'a Drives, section: &str) -> Vec<&'a Drive> {
     let mut v: Vec<&Drive> = Vec::new();
-    for a in &d.actuators {
+    for a in d.actuators.iter().filter(|a| a.transmission.section() == section) {
         if !v.contains(&a) {
             v.push(a);
         }
     }
     v
+}
+
+/// Adds `d` to the drive sets to show: one table per drive set, machines differing in their
+/// number and kinds of actuators only. A set of the same source, regeneration and split whose
+/// drives of each kind are those of `d` or absent takes `d`'s of the kinds it lacks.
+fn add_set(sets: &mut Vec<(String, Drives)>, source: &str, d: &Drives) {
+    let kinds = ["motor", "screw"];
+    let fits = |e: &Drives| {
+        e.regeneration == d.regeneration
+            && e.split == d.split
+            && kinds.iter().all(|k| {
+                let (a, b) = (distinct(e, k), distinct(d, k));
+                a.is_empty() || b.is_empty() || a == b
+            })
+    };
+    match sets.iter_mut().find(|(src, e)| src == source && fits(e)) {
+        Some((_, e)) => {
+            for k in kinds {
+                if distinct(e, k).is_empty() {
+                    let more: Vec<Drive> = distinct(d, k).into_iter().cloned().collect();
+                    e.actuators.extend(more);
+                }
+            }
+        }
+        None => sets.push((source.to_string(), d.clone())),
+    }
 }
 
 fn cell_row(st: &DriveStudy, c: &DriveCell) -> Vec<String> {
@@ -223,11 +263,22 @@ fn cell_csv(st: &DriveStudy, c: &DriveCell) -> Vec<Vec<String>> {
     out.extend(parts_rows(&e.parts).map(|(q, v)| row("all", q, v)));
     out.push(row("all", "regeneration", e.regeneration_loss));
     for a in &e.actuators {
-        let leg = (a.leg + 1).to_string();
+        let leg = actuator_label(e, a);
         out.extend(parts_rows(&a.parts).map(|(q, v)| row(&leg, q, v)));
         out.push(row(&leg, "electrical", a.parts.electrical()));
     }
     out
+}
+
+/// An actuator's label in the CSV: its leg (1-based) when it is the leg's only actuator, else
+/// `<leg> joint <j>` or `<leg> guide`.
+fn actuator_label(e: &ElectricalTotals, a: &ActuatorEnergy) -> String {
+    let alone = e.actuators.iter().filter(|b| b.leg == a.leg).count() == 1;
+    match a.what {
+        Actuator::Joint(_) if alone => (a.leg + 1).to_string(),
+        Actuator::Joint(j) => format!("{} joint {}", a.leg + 1, j + 1),
+        Actuator::Guide => format!("{} guide", a.leg + 1),
+    }
 }
 
 fn parts_rows(p: &Parts) -> impl Iterator<Item = (&'static str, f64)> {
@@ -266,40 +317,21 @@ fn split_row(st: &DriveStudy, r: &SplitRun) -> Vec<String> {
     ]
 }
 
-/// The drive set's values, one actuator per row (identical actuators once).
+/// The drive set's values: a table of its gear drives and one of its screw drives, one
+/// actuator per row (identical actuators once).
 fn drive_set_text(src: &str, d: &Drives) -> String {
     let regen = match d.regeneration {
         Regeneration::Supply { efficiency } => format!("supply (recovers {})", num(efficiency)),
         other => other.name().to_string(),
     };
-    let mut rows: Vec<Vec<String>> = Vec::new();
-    let mut last: Option<&Drive> = None;
-    for (k, a) in d.actuators.iter().enumerate() {
-        if last == Some(a) {
-            continue;
-        }
-        last = Some(a);
-        rows.push(vec![
-            if d.actuators.iter().all(|x| x == a) {
-                "every".into()
-            } else {
-                (k + 1).to_string()
-            },
-            num(a.gear_ratio),
-            num(a.gear_efficiency),
-            num(a.torque_constant),
-            num(a.resistance),
-            num(a.rotor_inertia),
-            num(a.viscous_friction),
-            num(a.coulomb_friction),
-            num(a.amplifier_efficiency),
-            a.rated_torque.map(num).unwrap_or_else(|| "—".into()),
-        ]);
-    }
-    format!(
-        "Drive set {src} (NOT IN THE PAPER): regeneration {regen}, split `{}`.\n\n{}",
-        d.split.name(),
-        table(
+    let mut out = format!(
+        "Drive set {src} (NOT IN THE PAPER): regeneration {regen}, split `{}`.",
+        d.split.name()
+    );
+    let gears = kind_rows(d, "motor");
+    if !gears.is_empty() {
+        out.push_str("\n\n");
+        out.push_str(&table(
             &[
                 "actuator",
                 "N",
@@ -312,7 +344,83 @@ fn drive_set_text(src: &str, d: &Drives) -> String {
                 "η_a",
                 "rated (N·m)",
             ],
-            &rows
-        )
-    )
+            &gears,
+        ));
+    }
+    let screws = kind_rows(d, "screw");
+    if !screws.is_empty() {
+        out.push_str(&format!(
+            "\n\nBall-screw drives (prismatic actuators and moving guides; N = 2π/lead):\n\n{}",
+            table(
+                &[
+                    "actuator",
+                    "lead (m)",
+                    "N (rad/m)",
+                    "η_s",
+                    "k_t (N·m/A)",
+                    "R (Ω)",
+                    "J (kg·m²)",
+                    "N²J (kg)",
+                    "b (N·s/m)",
+                    "c (N)",
+                    "η_a",
+                    "rated (N)",
+                ],
+                &screws,
+            )
+        ));
+    }
+    out
+}
+
+/// The rows of `d`'s drives of kind `section` (`motor`: gear columns, `screw`: screw
+/// columns), consecutive identical drives once, `every` when all of that kind are alike.
+fn kind_rows(d: &Drives, section: &str) -> Vec<Vec<String>> {
+    let of_kind: Vec<&Drive> = d
+        .actuators
+        .iter()
+        .filter(|a| a.transmission.section() == section)
+        .collect();
+    let mut rows: Vec<Vec<String>> = Vec::new();
+    let mut last: Option<&Drive> = None;
+    for (k, &a) in of_kind.iter().enumerate() {
+        if last == Some(a) {
+            continue;
+        }
+        last = Some(a);
+        let label = if of_kind.iter().all(|&x| x == a) {
+            "every".into()
+        } else {
+            (k + 1).to_string()
+        };
+        let rated = a.rated_effort.map(num).unwrap_or_else(|| "—".into());
+        let common = [
+            num(a.torque_constant),
+            num(a.resistance),
+            num(a.rotor_inertia),
+        ];
+        let friction = [
+            num(a.viscous_friction),
+            num(a.coulomb_friction),
+            num(a.amplifier_efficiency),
+            rated,
+        ];
+        let head: Vec<String> = match a.transmission {
+            Transmission::Gear { ratio, efficiency } => vec![label, num(ratio), num(efficiency)],
+            Transmission::Screw { lead, efficiency } => vec![
+                label,
+                num(lead),
+                num(a.transmission.ratio()),
+                num(efficiency),
+            ],
+        };
+        let mut row = head;
+        row.extend(common);
+        if matches!(a.transmission, Transmission::Screw { .. }) {
+            row.push(num(a.reflected_inertia()));
+        }
+        row.extend(friction);
+        rows.push(row);
+    }
+    rows
 }

@@ -7,14 +7,23 @@
 //! regeneration = "shared_bus"     # "supply", "shared_bus" or "none"
 //! regeneration_efficiency = 0.9   # with "supply" only: fraction the supply recovers (default 1)
 //! split = "minimum_norm"          # "minimum_norm", "weighted" or "peak_limited"
-//! [drives.motor]                  # every actuator's drive
+//! [drives.motor]                  # every revolute actuator's drive: a motor on a gear
 //! gear_ratio = 20.0               # motor turns per joint turn
 //! torque_constant = 0.36          # N·m/A
 //! resistance = 2.3                # Ω
 //! rotor_inertia = 3e-5            # kg·m² at the motor shaft (optional, default 0)
-//! [[drives.actuators]]            # optional: one per actuated leg, in leg order, each field
-//! resistance = 1.2                # overriding `motor`'s
+//! [drives.screw]                  # every prismatic actuator's and actuated guide's drive:
+//! lead = 0.01                     # a motor on a ball screw; m per motor turn
+//! screw_efficiency = 0.9          # friction in N·s/m and N, rated_force in N
+//! torque_constant = 0.45          # N·m/A
+//! resistance = 4.8                # Ω
+//! [[drives.actuators]]            # optional: one per joint actuator, in slot order, each
+//! resistance = 1.2                # field overriding its kind's section
 //! ```
+//!
+//! A machine with a revolute actuator needs `motor`, one with a prismatic actuator or an
+//! actuated guide `screw` (unless each such actuator's entry is complete); a gear's field in
+//! `screw` (or a screw's in `motor`) is an error naming it.
 //!
 //! Without the section a scenario has no drives and every result is the mechanical one. With
 //! it, the scenario's mechanism carries the drives' reflected rotor inertia
@@ -22,33 +31,43 @@
 //! it the same way by [`attach`].
 
 use crate::Scenario;
-use pkm_model::drives::{reflect_rotors, Drive, Drives, Regeneration, Split};
+use pkm_model::drives::{
+    actuator_list, actuator_name, reflect_rotors, Drive, Drives, Regeneration, Split, Transmission,
+};
 use pkm_model::error::Error;
-use pkm_model::mechanism::Mechanism;
+use pkm_model::mechanism::{Joint, Mechanism};
 use serde::Deserialize;
 use std::path::Path;
 
-/// One drive as written: every field optional, so an actuator's entry overrides `motor`'s.
+/// One drive as written: every field optional, so an actuator's entry overrides its section's.
+/// The gear fields belong to `[motor]` (revolutes), the screw fields to `[screw]` (prismatic
+/// joints and guides); the others to both.
 #[derive(Deserialize, Default, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct FileDrive {
-    /// Gear ratio: motor turns per joint turn (dimensionless). Required.
+    /// Gear ratio: motor turns per joint turn (dimensionless). Required in `[motor]`.
     gear_ratio: Option<f64>,
     /// Gear efficiency in (0, 1] (dimensionless). Default 1.
     gear_efficiency: Option<f64>,
+    /// Ball-screw lead: travel per motor turn (m). Required in `[screw]`.
+    lead: Option<f64>,
+    /// Ball-screw efficiency in (0, 1] (dimensionless). Default 1.
+    screw_efficiency: Option<f64>,
     /// Motor torque constant (N·m/A). Required.
     torque_constant: Option<f64>,
     /// Winding resistance (Ω). Required.
     resistance: Option<f64>,
-    /// Viscous friction at the joint (N·m·s/rad). Default 0.
+    /// Viscous friction at the joint (N·m·s/rad, or N·s/m in `[screw]`). Default 0.
     viscous_friction: Option<f64>,
-    /// Coulomb friction at the joint (N·m). Default 0.
+    /// Coulomb friction at the joint (N·m, or N in `[screw]`). Default 0.
     coulomb_friction: Option<f64>,
     /// Amplifier efficiency in (0, 1] (dimensionless). Default 1.
     amplifier_efficiency: Option<f64>,
-    /// Largest joint torque for the peak-limited split (N·m). Default: unlimited.
+    /// Largest joint torque for the peak-limited split (N·m, `[motor]`). Default: unlimited.
     rated_torque: Option<f64>,
-    /// Rotor inertia at the motor shaft, gear input included (kg·m²). Default 0.
+    /// Largest joint force for the peak-limited split (N, `[screw]`). Default: unlimited.
+    rated_force: Option<f64>,
+    /// Rotor inertia at the motor shaft, gear or screw included (kg·m²). Default 0.
     rotor_inertia: Option<f64>,
 }
 
@@ -58,36 +77,82 @@ impl FileDrive {
         FileDrive {
             gear_ratio: self.gear_ratio.or(base.gear_ratio),
             gear_efficiency: self.gear_efficiency.or(base.gear_efficiency),
+            lead: self.lead.or(base.lead),
+            screw_efficiency: self.screw_efficiency.or(base.screw_efficiency),
             torque_constant: self.torque_constant.or(base.torque_constant),
             resistance: self.resistance.or(base.resistance),
             viscous_friction: self.viscous_friction.or(base.viscous_friction),
             coulomb_friction: self.coulomb_friction.or(base.coulomb_friction),
             amplifier_efficiency: self.amplifier_efficiency.or(base.amplifier_efficiency),
             rated_torque: self.rated_torque.or(base.rated_torque),
+            rated_force: self.rated_force.or(base.rated_force),
             rotor_inertia: self.rotor_inertia.or(base.rotor_inertia),
         }
     }
 
-    /// The drive, required fields checked and every value range-checked; errors are
-    /// (field under `prefix`, reason).
-    fn resolve(&self, prefix: &str) -> Result<Drive, (String, String)> {
+    /// The fields of the other kind's section that are given (a gear's on a slider, ...).
+    fn foreign(&self, joint: Joint) -> Option<&'static str> {
+        let given = match joint {
+            Joint::Revolute => [
+                ("lead", self.lead),
+                ("screw_efficiency", self.screw_efficiency),
+                ("rated_force", self.rated_force),
+            ],
+            Joint::Prismatic => [
+                ("gear_ratio", self.gear_ratio),
+                ("gear_efficiency", self.gear_efficiency),
+                ("rated_torque", self.rated_torque),
+            ],
+        };
+        given.iter().find(|(_, v)| v.is_some()).map(|(f, _)| *f)
+    }
+
+    /// The drive of a joint of type `joint`, required fields checked and every value
+    /// range-checked; `section` names where the missing fields may go. Errors are (field under
+    /// `prefix`, reason).
+    fn resolve(&self, prefix: &str, joint: Joint, section: &str) -> Result<Drive, (String, String)> {
+        if let Some(f) = self.foreign(joint) {
+            let (kind, home) = match joint {
+                Joint::Revolute => ("a revolute's gear drive", "[screw]"),
+                Joint::Prismatic => ("a slider's or guide's screw drive", "[motor]"),
+            };
+            return Err((
+                format!("{prefix}.{f}"),
+                format!("not a field of {kind}: it belongs in {home}"),
+            ));
+        }
         let need = |v: Option<f64>, f: &str| {
             v.ok_or_else(|| {
                 (
                     format!("{prefix}.{f}"),
-                    "missing: give it here or in `motor`".to_string(),
+                    format!("missing: give it here or in `{section}`"),
                 )
             })
         };
+        let (transmission, rated_effort) = match joint {
+            Joint::Revolute => (
+                Transmission::Gear {
+                    ratio: need(self.gear_ratio, "gear_ratio")?,
+                    efficiency: self.gear_efficiency.unwrap_or(1.0),
+                },
+                self.rated_torque,
+            ),
+            Joint::Prismatic => (
+                Transmission::Screw {
+                    lead: need(self.lead, "lead")?,
+                    efficiency: self.screw_efficiency.unwrap_or(1.0),
+                },
+                self.rated_force,
+            ),
+        };
         let d = Drive {
-            gear_ratio: need(self.gear_ratio, "gear_ratio")?,
-            gear_efficiency: self.gear_efficiency.unwrap_or(1.0),
+            transmission,
             torque_constant: need(self.torque_constant, "torque_constant")?,
             resistance: need(self.resistance, "resistance")?,
             viscous_friction: self.viscous_friction.unwrap_or(0.0),
             coulomb_friction: self.coulomb_friction.unwrap_or(0.0),
             amplifier_efficiency: self.amplifier_efficiency.unwrap_or(1.0),
-            rated_torque: self.rated_torque,
+            rated_effort,
             rotor_inertia: self.rotor_inertia.unwrap_or(0.0),
         };
         d.check(prefix).map_err(|e| match e {
@@ -109,22 +174,19 @@ pub(crate) struct FileDrives {
     regeneration_efficiency: Option<f64>,
     /// The redundancy split: "minimum_norm" (default), "weighted" or "peak_limited".
     split: Option<String>,
-    /// Every actuator's drive.
-    #[serde(default)]
-    motor: FileDrive,
-    /// Optional per-actuator overrides of `motor`, one per actuated leg in leg order.
+    /// Every revolute actuator's drive (a motor on a gear).
+    motor: Option<FileDrive>,
+    /// Every prismatic actuator's and actuated guide's drive (a motor on a ball screw).
+    screw: Option<FileDrive>,
+    /// Optional per-actuator overrides of `motor` or `screw`, one per joint actuator in slot
+    /// order (each actuated leg's first actuated joint in leg order, then the further ones).
     actuators: Option<Vec<FileDrive>>,
 }
 
-/// Resolves the section against `mechanism`; `None` stays `None`. Errors are (field under
-/// `drives`, reason).
-pub(crate) fn resolve(
-    raw: Option<FileDrives>,
-    mechanism: &Mechanism,
-) -> Result<Option<Drives>, (String, String)> {
-    let Some(raw) = raw else { return Ok(None) };
+/// The regeneration setting as written. Errors are (field, reason).
+fn regeneration(raw: &FileDrives) -> Result<Regeneration, (String, String)> {
     let bad = |f: &str, r: String| (f.to_string(), r);
-    let regeneration = match (raw.regeneration.as_str(), raw.regeneration_efficiency) {
+    Ok(match (raw.regeneration.as_str(), raw.regeneration_efficiency) {
         ("supply", eff) => {
             let efficiency = eff.unwrap_or(1.0);
             if !(0.0..=1.0).contains(&efficiency) {
@@ -149,12 +211,77 @@ pub(crate) fn resolve(
                 format!("unknown setting `{other}`: use \"supply\", \"shared_bus\" or \"none\""),
             ))
         }
-    };
+    })
+}
+
+/// One drive per actuator of `mechanism` ([`actuator_list`]): each joint actuator's from its
+/// kind's section (`motor` or `screw`) or its entry of `actuators` over that section, each
+/// actuated guide's from `screw`. A machine with an actuator kind whose section is missing is
+/// refused (unless every such actuator's entry is complete). Errors are (field, reason).
+fn actuator_drives(
+    raw: &FileDrives,
+    mechanism: &Mechanism,
+) -> Result<Vec<Drive>, (String, String)> {
+    let list = actuator_list(mechanism);
+    let n_joint = mechanism.n_actuators();
+    if let Some(l) = &raw.actuators {
+        if l.len() != n_joint {
+            return Err((
+                "actuators".into(),
+                format!(
+                    "{} entries for {n_joint} joint actuators: give one per actuator, in slot \
+                     order (each actuated leg's first actuated joint in leg order, then the \
+                     further ones)",
+                    l.len()
+                ),
+            ));
+        }
+    }
+    let empty = FileDrive::default();
+    let mut out = Vec::with_capacity(list.len());
+    for (k, &(leg, what, joint)) in list.iter().enumerate() {
+        let (section, base) = match joint {
+            Joint::Revolute => ("motor", raw.motor.as_ref()),
+            Joint::Prismatic => ("screw", raw.screw.as_ref()),
+        };
+        let entry = raw.actuators.as_ref().and_then(|l| l.get(k));
+        let d = match (entry, base) {
+            (Some(e), b) => e.over(b.unwrap_or(&empty)).resolve(&format!("actuators[{k}]"), joint, section)?,
+            (None, Some(b)) => b.resolve(section, joint, section)?,
+            (None, None) => {
+                return Err((
+                    section.to_string(),
+                    format!(
+                        "missing: `{}` has a {} actuator ({}) and the set has no [{section}] \
+                         drive for it",
+                        mechanism.name,
+                        match joint {
+                            Joint::Revolute => "revolute",
+                            Joint::Prismatic => "prismatic",
+                        },
+                        actuator_name(mechanism, leg, what)
+                    ),
+                ))
+            }
+        };
+        out.push(d);
+    }
+    Ok(out)
+}
+
+/// Resolves the section against `mechanism`; `None` stays `None`. Errors are (field under
+/// `drives`, reason).
+pub(crate) fn resolve(
+    raw: Option<FileDrives>,
+    mechanism: &Mechanism,
+) -> Result<Option<Drives>, (String, String)> {
+    let Some(raw) = raw else { return Ok(None) };
+    let regeneration = regeneration(&raw)?;
     let split = match raw.split.as_deref() {
         None => Split::MinimumNorm,
         Some(s) => Split::parse(s).ok_or_else(|| {
-            bad(
-                "split",
+            (
+                "split".to_string(),
                 format!(
                     "unknown split `{s}`: use one of {}",
                     Split::ALL.map(|x| x.name()).join(", ")
@@ -162,31 +289,18 @@ pub(crate) fn resolve(
             )
         })?,
     };
-    let n_act = mechanism.actuated_legs().count();
-    let actuators = match &raw.actuators {
-        None => {
-            let d = raw.motor.resolve("motor")?;
-            vec![d; n_act]
-        }
-        Some(list) => {
-            if list.len() != n_act {
-                return Err(bad(
-                    "actuators",
-                    format!("{} entries for {n_act} actuated legs: give one per actuated leg, in leg order", list.len()),
-                ));
-            }
-            let mut out = Vec::with_capacity(n_act);
-            for (k, a) in list.iter().enumerate() {
-                out.push(a.over(&raw.motor).resolve(&format!("actuators[{k}]"))?);
-            }
-            out
-        }
-    };
-    Ok(Some(Drives {
-        actuators,
+    let drives = Drives {
+        actuators: actuator_drives(&raw, mechanism)?,
         regeneration,
         split,
-    }))
+    };
+    drives.check(mechanism).map_err(|e| match e {
+        Error::Model { field, reason } => {
+            (field.strip_prefix("drives.").unwrap_or(&field).to_string(), reason)
+        }
+        other => ("(drives)".to_string(), other.to_string()),
+    })?;
+    Ok(Some(drives))
 }
 
 /// Reads a drive-set file (the `[drives]` fields at its top level) for `mechanism`. Errors name

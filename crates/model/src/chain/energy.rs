@@ -150,7 +150,7 @@ pub fn actuator_powers(
 
 /// Checks one profile per guide, each spanning the trajectory's duration, and that a guide
 /// that moves has an actuator (otherwise nothing would supply its power).
-fn check_profiles(
+pub(crate) fn check_profiles(
     model: &Mechanism,
     traj: &Trajectory,
     profiles: &[GuideProfile],
