@@ -397,14 +397,12 @@ fn general_poses(
 /// paper comparison (Table 2 holds the paper's three machines off-line) and the animation (it
 /// draws RRR legs) take the paper's family only.
 fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
-    let mut v: Vec<(String, String)> = vec![
-        (
-            "animation".into(),
-            "it draws RRR legs on held guides (the collision section's pose drawings show \
+    let mut v: Vec<(String, String)> = vec![(
+        "animation".into(),
+        "it draws RRR legs on held guides (the collision section's pose drawings show \
              these legs)"
-                .into(),
-        ),
-    ];
+            .into(),
+    )];
     if sc.paper_column.is_none() {
         v.push((
             "paper comparison".into(),

@@ -19,9 +19,17 @@ fn servo(model: &Mechanism) -> Drives {
     drive_file::load(&p, model).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// `d` on every joint actuator, an ideal screw on every actuated guide (held: it draws nothing).
 fn uniform(model: &Mechanism, d: Drive, regeneration: Regeneration, split: Split) -> Drives {
+    let guides = model
+        .legs
+        .iter()
+        .filter(|l| l.guide.as_ref().is_some_and(|g| g.actuated));
+    let screw = Drive::ideal_for(pkm_model::mechanism::Joint::Prismatic);
     Drives {
-        actuators: vec![d; model.actuated_legs().count()],
+        actuators: std::iter::repeat_n(d, model.actuated_legs().count())
+            .chain(guides.map(|_| screw.clone()))
+            .collect(),
         regeneration,
         split,
     }

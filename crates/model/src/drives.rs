@@ -210,12 +210,16 @@ impl Drive {
     /// file's names: `gear_ratio`, `lead`, `rated_torque`, `rated_force`, ...).
     pub fn check(&self, prefix: &str) -> Result<(), Error> {
         let (ratio, eff, rated) = match self.transmission {
-            Transmission::Gear { ratio, efficiency } => {
-                (("gear_ratio", ratio), ("gear_efficiency", efficiency), "rated_torque")
-            }
-            Transmission::Screw { lead, efficiency } => {
-                (("lead", lead), ("screw_efficiency", efficiency), "rated_force")
-            }
+            Transmission::Gear { ratio, efficiency } => (
+                ("gear_ratio", ratio),
+                ("gear_efficiency", efficiency),
+                "rated_torque",
+            ),
+            Transmission::Screw { lead, efficiency } => (
+                ("lead", lead),
+                ("screw_efficiency", efficiency),
+                "rated_force",
+            ),
         };
         let positive = [ratio, ("torque_constant", self.torque_constant)];
         for (f, v) in positive {
@@ -887,10 +891,14 @@ pub fn chain_operating_points(
         rates.push(c.qd[j]);
     }
     let guided = model.guided_legs().enumerate();
-    let actuated = guided.filter(|&(_, leg)| model.legs[leg].guide.as_ref().is_some_and(|g| g.actuated));
+    let actuated =
+        guided.filter(|&(_, leg)| model.legs[leg].guide.as_ref().is_some_and(|g| g.actuated));
     let skip = model.n_actuators();
     for ((k, leg), d) in actuated.zip(drives.actuators.iter().skip(skip)) {
-        let (gm, held) = (guides.get(k).copied().unwrap_or_default(), locked.get(k) != Some(&false));
+        let (gm, held) = (
+            guides.get(k).copied().unwrap_or_default(),
+            locked.get(k) != Some(&false),
+        );
         if held {
             efforts.push(0.0);
             rates.push(0.0);
@@ -982,7 +990,15 @@ pub fn chain_electrical(
             time: s.time,
         };
         crate::chain::inverse_dynamics(model, data, &s.motion, &motions).map_err(|e| e.at(at))?;
-        chain_operating_points(model, data, drives, &motions, &locked, &mut efforts, &mut rates);
+        chain_operating_points(
+            model,
+            data,
+            drives,
+            &motions,
+            &locked,
+            &mut efforts,
+            &mut rates,
+        );
         if drives.split == Split::PeakLimited {
             chain_limits(model, drives, &efforts).map_err(|r| {
                 Error::Invalid(format!("{} split at {at}: {r}", drives.split.name()))
@@ -996,8 +1012,9 @@ pub fn chain_electrical(
         };
         accumulate(&mut out, &p, &efforts, w);
         if s.index == 0 || s.index == last {
-            let k = crate::chain::kinetic_energy(model, data, &s.motion.vel, s.motion.pos.z, &motions)?
-                + screw_rotor_energy(drives, &rates);
+            let k =
+                crate::chain::kinetic_energy(model, data, &s.motion.vel, s.motion.pos.z, &motions)?
+                    + screw_rotor_energy(drives, &rates);
             let u = crate::chain::potential_energy(model, data, &s.motion.pos);
             if s.index == 0 {
                 (out.kinetic.0, out.potential.0) = (k, u);

@@ -223,16 +223,27 @@ fn other_entry_points_route_or_refuse_a_non_rrr_mechanism() {
     assert!(e.to_string().contains("leg 0 is RPR"), "{e}");
     let e = kinematics::forward_kinematics(&m, &[0.0; 3], mo.pos).unwrap_err();
     assert!(e.to_string().contains("leg 0 is RPR"), "{e}");
-    let drives = Drives {
+    let gears = Drives {
         actuators: vec![Drive::ideal(); 3],
         regeneration: Regeneration::SharedBus,
         split: Split::MinimumNorm,
     };
-    // The drives take every kind (a gear on the base revolutes); the fast path's accounting
-    // refuses the machine, naming the leg.
+    let e = gears.check(&m).unwrap_err();
+    assert!(e.to_string().contains("needs a ball screw"), "{e}");
+    let drives = Drives {
+        actuators: pkm_model::drives::actuator_list(&m)
+            .into_iter()
+            .map(|(_, _, j)| Drive::ideal_for(j))
+            .collect(),
+        regeneration: Regeneration::SharedBus,
+        split: Split::MinimumNorm,
+    };
+    // The drives take every kind (a screw on each actuated slider, not a gear); the fast path's
+    // accounting refuses the machine, naming the leg.
     drives.check(&m).unwrap();
-    let e = pkm_model::drives::trajectory_electrical(&m, &motion(0.01), &mut Data::new(&m), &drives)
-        .unwrap_err();
+    let e =
+        pkm_model::drives::trajectory_electrical(&m, &motion(0.01), &mut Data::new(&m), &drives)
+            .unwrap_err();
     assert!(e.to_string().contains("legs[0]"), "{e}");
 
     let tau = dynamics::torques(&m, &mo).unwrap();

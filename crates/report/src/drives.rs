@@ -174,7 +174,11 @@ fn splits_text(s: &mut Section, splits: &[Vec<String>]) {
 /// `screw`), in order of first appearance.
 fn distinct<'a>(d: &'a Drives, section: &str) -> Vec<&'a Drive> {
     let mut v: Vec<&Drive> = Vec::new();
-    for a in d.actuators.iter().filter(|a| a.transmission.section() == section) {
+    for a in d
+        .actuators
+        .iter()
+        .filter(|a| a.transmission.section() == section)
+    {
         if !v.contains(&a) {
             v.push(a);
         }

@@ -110,7 +110,12 @@ impl FileDrive {
     /// The drive of a joint of type `joint`, required fields checked and every value
     /// range-checked; `section` names where the missing fields may go. Errors are (field under
     /// `prefix`, reason).
-    fn resolve(&self, prefix: &str, joint: Joint, section: &str) -> Result<Drive, (String, String)> {
+    fn resolve(
+        &self,
+        prefix: &str,
+        joint: Joint,
+        section: &str,
+    ) -> Result<Drive, (String, String)> {
         if let Some(f) = self.foreign(joint) {
             let (kind, home) = match joint {
                 Joint::Revolute => ("a revolute's gear drive", "[screw]"),
@@ -186,32 +191,36 @@ pub(crate) struct FileDrives {
 /// The regeneration setting as written. Errors are (field, reason).
 fn regeneration(raw: &FileDrives) -> Result<Regeneration, (String, String)> {
     let bad = |f: &str, r: String| (f.to_string(), r);
-    Ok(match (raw.regeneration.as_str(), raw.regeneration_efficiency) {
-        ("supply", eff) => {
-            let efficiency = eff.unwrap_or(1.0);
-            if !(0.0..=1.0).contains(&efficiency) {
+    Ok(
+        match (raw.regeneration.as_str(), raw.regeneration_efficiency) {
+            ("supply", eff) => {
+                let efficiency = eff.unwrap_or(1.0);
+                if !(0.0..=1.0).contains(&efficiency) {
+                    return Err(bad(
+                        "regeneration_efficiency",
+                        format!("must lie in [0, 1], got {efficiency}"),
+                    ));
+                }
+                Regeneration::Supply { efficiency }
+            }
+            (other, Some(_)) if other == "shared_bus" || other == "none" => {
                 return Err(bad(
                     "regeneration_efficiency",
-                    format!("must lie in [0, 1], got {efficiency}"),
-                ));
+                    format!("applies to regeneration = \"supply\" only, not \"{other}\""),
+                ))
             }
-            Regeneration::Supply { efficiency }
-        }
-        (other, Some(_)) if other == "shared_bus" || other == "none" => {
-            return Err(bad(
-                "regeneration_efficiency",
-                format!("applies to regeneration = \"supply\" only, not \"{other}\""),
-            ))
-        }
-        ("shared_bus", None) => Regeneration::SharedBus,
-        ("none", None) => Regeneration::None,
-        (other, _) => {
-            return Err(bad(
-                "regeneration",
-                format!("unknown setting `{other}`: use \"supply\", \"shared_bus\" or \"none\""),
-            ))
-        }
-    })
+            ("shared_bus", None) => Regeneration::SharedBus,
+            ("none", None) => Regeneration::None,
+            (other, _) => {
+                return Err(bad(
+                    "regeneration",
+                    format!(
+                        "unknown setting `{other}`: use \"supply\", \"shared_bus\" or \"none\""
+                    ),
+                ))
+            }
+        },
+    )
 }
 
 /// One drive per actuator of `mechanism` ([`actuator_list`]): each joint actuator's from its
@@ -246,7 +255,10 @@ fn actuator_drives(
         };
         let entry = raw.actuators.as_ref().and_then(|l| l.get(k));
         let d = match (entry, base) {
-            (Some(e), b) => e.over(b.unwrap_or(&empty)).resolve(&format!("actuators[{k}]"), joint, section)?,
+            (Some(e), b) => {
+                e.over(b.unwrap_or(&empty))
+                    .resolve(&format!("actuators[{k}]"), joint, section)?
+            }
             (None, Some(b)) => b.resolve(section, joint, section)?,
             (None, None) => {
                 return Err((
@@ -295,9 +307,10 @@ pub(crate) fn resolve(
         split,
     };
     drives.check(mechanism).map_err(|e| match e {
-        Error::Model { field, reason } => {
-            (field.strip_prefix("drives.").unwrap_or(&field).to_string(), reason)
-        }
+        Error::Model { field, reason } => (
+            field.strip_prefix("drives.").unwrap_or(&field).to_string(),
+            reason,
+        ),
         other => ("(drives)".to_string(), other.to_string()),
     })?;
     Ok(Some(drives))
