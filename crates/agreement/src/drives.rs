@@ -7,7 +7,10 @@
 //! parts along the full path, at the mechanism with the drives' reflected rotor inertia, beside
 //! that cell's mechanical energies from the sweep on the mechanism as written (the numbers the
 //! Table-2 comparison shows). A scenario with its own `[drives]` has the accounting at every
-//! sweep cell (its mechanism carries the rotors throughout); every cell is shown.
+//! sweep cell (its mechanism carries the rotors throughout); every cell is shown. A scenario on
+//! the general path (legs of other kinds, guides moving along δ(t)) has its cells' accounting
+//! from [`model_drives::chain_electrical`] ([`general_electrical`]), beside the general path's
+//! mechanical energies.
 //!
 //! **Splits against Rapier** (redundant machines without guides): the split runs of
 //! [`pkm_engines::simulation`] score the minimum-norm split; here the same run, the actuated
@@ -16,7 +19,8 @@
 //! machine with one redundant actuator, the peak-limited split with a limit that binds (the
 //! first actuator rated at [`BINDING_FRACTION`] of its weighted-split peak, the others
 //! unlimited). The fed legs are given that split's torques; the three motors must then supply
-//! that split's remaining torques, which are compared with the simulation's tolerances.
+//! that split's remaining torques, which are compared with the simulation's tolerances. Where
+//! no split runs, [`split_note`] says why, from the machine.
 
 use super::Check;
 use pkm_engines::simulation::{self, measure, Actuation, ErrorStats, Run, RunBuilder, RunKind};

@@ -387,13 +387,13 @@ impl Drives {
             let prefix = format!("drives.actuators[{k}]");
             let name = actuator_name(model, leg, what);
             if d.transmission.joint() != joint {
-                let (has, needs) = match joint {
-                    Joint::Revolute => ("a screw", "a gear (`motor`)"),
-                    Joint::Prismatic => ("a gear", "a ball screw (`screw`)"),
+                let (is, has, needs) = match joint {
+                    Joint::Revolute => ("revolute", "a screw", "a gear (`motor`)"),
+                    Joint::Prismatic => ("prismatic", "a gear", "a ball screw (`screw`)"),
                 };
                 return Err(Error::model(
                     prefix,
-                    format!("{name} is {joint:?}: it needs {needs}, not {has}"),
+                    format!("{name} is {is}: it needs {needs}, not {has}"),
                 ));
             }
             d.check(&prefix)?;
