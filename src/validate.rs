@@ -305,10 +305,10 @@ pub fn validate_suite(
     let fast: Vec<&Scenario> = suite.scenarios.iter().collect();
     let (maps, optima) = maps_and_optimum(&fast, &raw.ok, &raw.collided, &settings, progress);
     let paper = compare_with_paper(suite, &raw);
-    let drives = drive_studies(&suite.scenarios, &raw, progress);
     let online = online_redundancy(&suite.scenarios, &optima, progress);
     let study = design_study(suite, progress)?;
     let mut general_run = general_stages(&general, &settings, progress);
+    let drives = drive_studies(&suite.scenarios, &raw, (&general, &general_run), progress);
     let general_optima = std::mem::take(&mut general_run.optima);
     progress.begin("report", 1);
     let general_rows = general_optimum_rows(&general, &general_run, general_optima);
@@ -457,20 +457,16 @@ fn general_poses(
 }
 
 /// Why a stage is not run for a general-path scenario: (stage, reason), in report order. The
-/// drives (rotary motors on base revolutes) and the paper comparison (Table 2 holds the paper's
-/// three machines off-line) take the paper's family only.
+/// paper comparison (Table 2 holds the paper's three machines off-line) takes the paper's
+/// family only.
 fn not_run_for(sc: &Scenario) -> Vec<(String, String)> {
-    let mut v = vec![(
-        "drives".to_string(),
-        "the drive models are rotary motors on base revolutes with guides held".into(),
-    )];
-    if sc.paper_column.is_none() {
-        v.push((
-            "paper comparison".into(),
-            "the paper's Table 2 has no column for this machine".into(),
-        ));
+    if sc.paper_column.is_some() {
+        return Vec::new();
     }
-    v
+    vec![(
+        "paper comparison".into(),
+        "the paper's Table 2 has no column for this machine".into(),
+    )]
 }
 
 /// The general path's computed results, one entry per general-path scenario, in order.
@@ -1026,15 +1022,32 @@ fn online_section(runs: &OnlineRuns) -> Result<Section, Error> {
 type DriveStudies = Vec<(String, Option<Result<agreement::drives::DriveStudy, Error>>)>;
 
 /// Stage 5: every scenario's drive study, with its own `[drives]` or the bundled
-/// [`DRIVE_SET`].
-fn drive_studies(scenarios: &[Scenario], raw: &Raw, progress: &dyn Progress) -> DriveStudies {
-    progress.begin("drives", scenarios.len() as u64);
-    let (src, text) = DRIVE_SET;
-    let out = scenarios
-        .par_iter()
+/// [`DRIVE_SET`]: the fast path's scenarios (`raw`'s cells and simulations) and then the
+/// general path's (`general`: the scenarios and their run), in order.
+fn drive_studies(
+    scenarios: &[Scenario],
+    raw: &Raw,
+    general: (&[&Scenario], &GeneralRun),
+    progress: &dyn Progress,
+) -> DriveStudies {
+    let (gen, run) = general;
+    let jobs: Vec<(&Scenario, &Vec<CellResult>, &Result<Certified, Error>)> = scenarios
+        .iter()
         .zip(&raw.ok)
         .zip(&raw.simulated)
-        .map(|((sc, ok), sim)| {
+        .map(|((sc, ok), sim)| (sc, ok, sim))
+        .chain(
+            gen.iter()
+                .zip(&run.ok)
+                .zip(&run.simulated)
+                .map(|((sc, ok), sim)| (*sc, ok, sim)),
+        )
+        .collect();
+    progress.begin("drives", jobs.len() as u64);
+    let (src, text) = DRIVE_SET;
+    let out = jobs
+        .par_iter()
+        .map(|&(sc, ok, sim)| {
             // The split runs at the step and sweeps the scenario's simulation study chose.
             let sc = &match sim {
                 Ok(c) => agreement::study::with_settings(sc, c.settings()),
