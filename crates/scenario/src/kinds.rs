@@ -354,7 +354,10 @@ fn parse_range(
     if !(lo..=hi).contains(&offset) {
         return Err(field_err(
             field,
-            format!("[{lo}, {hi}] m does not hold the guide's offset = {offset} m (its start)"),
+            format!(
+                "[{lo}, {hi}] m does not hold the guide's offset = {offset} m (where it sits \
+                 before the resolution)"
+            ),
         ));
     }
     Ok((lo, hi))
