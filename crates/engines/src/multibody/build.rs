@@ -102,37 +102,34 @@ pub fn model(
     }
 }
 
-/// The Rapier joint of `j`: anchors, a prismatic joint's axes, the motor.
+/// The Rapier joint of `j`: anchors, a prismatic joint's axes, the motor on its free
+/// coordinate (`AngX` of a revolute, `LinX` of a prismatic joint).
 fn rapier_joint(j: &Joint) -> GenericJoint {
-    match j.kind {
-        JointKind::Revolute => {
-            let mut jb = RevoluteJointBuilder::new()
+    let (mut joint, axis): (GenericJoint, JointAxis) = match j.kind {
+        JointKind::Revolute => (
+            RevoluteJointBuilder::new()
                 .local_anchor1(v(j.a.local))
-                .local_anchor2(v(j.b.local));
-            if let Some(m) = j.motor {
-                jb = jb.motor_model(MotorModel::ForceBased).motor_position(
-                    m.target,
-                    m.stiffness,
-                    m.damping,
-                );
-            }
-            jb.build().into()
-        }
-        JointKind::Prismatic { axis1, axis2 } => {
-            let mut jb = PrismaticJointBuilder::new(v(axis1))
+                .local_anchor2(v(j.b.local))
+                .build()
+                .into(),
+            JointAxis::AngX,
+        ),
+        JointKind::Prismatic { axis1, axis2 } => (
+            PrismaticJointBuilder::new(v(axis1))
                 .local_axis2(v(axis2))
                 .local_anchor1(v(j.a.local))
-                .local_anchor2(v(j.b.local));
-            if let Some(m) = j.motor {
-                jb = jb.motor_model(MotorModel::ForceBased).motor_position(
-                    m.target,
-                    m.stiffness,
-                    m.damping,
-                );
-            }
-            jb.build().into()
-        }
+                .local_anchor2(v(j.b.local))
+                .build()
+                .into(),
+            JointAxis::LinX,
+        ),
+    };
+    if let Some(m) = j.motor {
+        joint
+            .set_motor_model(axis, MotorModel::ForceBased)
+            .set_motor_position(axis, m.target, m.stiffness, m.damping);
     }
+    joint
 }
 
 /// The Rapier axis a joint's motor drives.
