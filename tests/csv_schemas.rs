@@ -90,6 +90,26 @@ fn energy_maps_and_profiles_are_long_with_units() {
     assert!(svg.starts_with("<svg") && svg.contains("<animate") && !svg.contains("<script"));
 }
 
+/// Every file below the folders `roots` (recursively; a root that does not exist is skipped).
+fn files_under(roots: &[PathBuf]) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let mut dirs = roots.to_vec();
+    while let Some(d) = dirs.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else {
+                files.push(p);
+            }
+        }
+    }
+    files
+}
+
 /// Every chart of the report (the figures of `pkm_report::plots`: not the animation and the
 /// collision pose drawings, drawn elsewhere at their own scale) prints its smallest text at
 /// ≥ 7 pt when it is one 3.5 in journal column wide.
@@ -99,36 +119,28 @@ fn assert_figures_print_at_7_pt(out: &Path) {
         s[k..].split('"').next()?.parse().ok()
     };
     let mut checked = 0;
-    let mut dirs = vec![out.to_path_buf()];
-    while let Some(d) = dirs.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            let name = p.file_name().unwrap().to_string_lossy().into_owned();
-            if p.is_dir() {
-                dirs.push(p);
-                continue;
-            }
-            let drawn_elsewhere = name == "animation.svg"
-                || name == "front.svg"
-                || (name.starts_with("collision_") && name != "collision_clearance.svg");
-            if !name.ends_with(".svg") || drawn_elsewhere {
-                continue;
-            }
-            let svg = std::fs::read_to_string(&p).unwrap();
-            let width = attr(&svg, "width").unwrap_or_else(|| panic!("{name}: no width"));
-            let fonts: Vec<f64> = svg
-                .match_indices("font-size=\"")
-                .filter_map(|(k, _)| attr(&svg[k..], "font-size"))
-                .collect();
-            let min = fonts.iter().copied().fold(f64::INFINITY, f64::min);
-            assert!(min.is_finite(), "{name}: no text");
-            let pt = min * 3.5 * 72.0 / width;
-            assert!(
-                pt >= 7.0,
-                "{name}: smallest text {min} px of {width} px prints at {pt:.2} pt"
-            );
-            checked += 1;
+    for p in files_under(&[out.to_path_buf()]) {
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        let drawn_elsewhere = name == "animation.svg"
+            || name == "front.svg"
+            || (name.starts_with("collision_") && name != "collision_clearance.svg");
+        if !name.ends_with(".svg") || drawn_elsewhere {
+            continue;
         }
+        let svg = std::fs::read_to_string(&p).unwrap();
+        let width = attr(&svg, "width").unwrap_or_else(|| panic!("{name}: no width"));
+        let fonts: Vec<f64> = svg
+            .match_indices("font-size=\"")
+            .filter_map(|(k, _)| attr(&svg[k..], "font-size"))
+            .collect();
+        let min = fonts.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(min.is_finite(), "{name}: no text");
+        let pt = min * 3.5 * 72.0 / width;
+        assert!(
+            pt >= 7.0,
+            "{name}: smallest text {min} px of {width} px prints at {pt:.2} pt"
+        );
+        checked += 1;
     }
     assert!(checked >= 10, "only {checked} figures checked");
 }
@@ -230,22 +242,13 @@ fn calibration_tables_are_tidy() {
 /// Every CSV of the report folder `out` (recursively) passes [`check_schema`].
 fn assert_every_csv_is_tidy(out: &Path) {
     let (mut files, mut cells) = (0, 0);
-    let mut dirs = vec![out.to_path_buf()];
-    while let Some(d) = dirs.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            let name = p.file_name().unwrap().to_string_lossy().into_owned();
-            if p.is_dir() {
-                dirs.push(p);
-                continue;
-            }
-            if !name.ends_with(".csv") {
-                continue;
-            }
-            let (head, rows) = read(&p);
-            cells += check_schema(&p.display().to_string(), &head, &rows);
-            files += 1;
+    for p in files_under(&[out.to_path_buf()]) {
+        if p.extension().is_none_or(|x| x != "csv") {
+            continue;
         }
+        let (head, rows) = read(&p);
+        cells += check_schema(&p.display().to_string(), &head, &rows);
+        files += 1;
     }
     assert!(files >= 5, "only {files} CSV files checked");
     assert!(cells > 100, "only {cells} numeric cells checked");
@@ -292,30 +295,19 @@ fn one_csv_writer_in_the_sources() {
     }
     let mut scanned = 0;
     let mut offenders = Vec::new();
-    while let Some(d) = dirs.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else {
+    for p in files_under(&dirs) {
+        if p.extension().is_none_or(|x| x != "rs") {
             continue;
-        };
-        for e in entries {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                dirs.push(p);
-                continue;
-            }
-            if p.extension().is_none_or(|x| x != "rs") {
-                continue;
-            }
-            let rel = p
-                .strip_prefix(root())
-                .unwrap()
-                .to_string_lossy()
-                .replace('\\', "/");
-            let text = std::fs::read_to_string(&p).unwrap();
-            scanned += 1;
-            if !ALLOWED.contains(&rel.as_str()) && needles.iter().any(|n| text.contains(n.as_str()))
-            {
-                offenders.push(rel);
-            }
+        }
+        let rel = p
+            .strip_prefix(root())
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
+        let text = std::fs::read_to_string(&p).unwrap();
+        scanned += 1;
+        if !ALLOWED.contains(&rel.as_str()) && needles.iter().any(|n| text.contains(n.as_str())) {
+            offenders.push(rel);
         }
     }
     assert!(scanned > 50, "only {scanned} source files scanned");
